@@ -1,0 +1,3 @@
+from cgx.cli import main
+
+main()

@@ -1,0 +1,1 @@
+"""Geometry only, no physics: objects, meshes, MJCF and contact candidates."""

@@ -1,0 +1,79 @@
+"""The ``cgx`` command line. Thin: each area registers its commands; this file only composes them."""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from cgx import __version__
+
+app = typer.Typer(
+    name="cgx",
+    help=(
+        "Contact-guided exploration with Multi-Critic PPO for non-prehensile locomanipulation.\n\n"
+        "The whole experiment: `cgx assets build` (objects + contact candidates), "
+        "`cgx run --method mc+ws --seeds 5` (train + evaluate into results.sqlite), "
+        "`cgx report fig5` (the paper's figures from the store). `cgx demo` does a small version "
+        "of all three in minutes."
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode="rich",
+)
+
+# Areas that contribute commands; each module has register(app). Missing areas are skipped so a
+# partial checkout still gives a working CLI.
+AREAS = ["cgx.assets.cli", "cgx.sim.cli", "cgx.rl.cli", "cgx.experiments.cli", "cgx.report.cli"]
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"cgx {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    ctx: typer.Context,
+    config: Optional[Path] = typer.Option(
+        None, "--config", "-c", help="experiments.yaml to use (default: ./experiments.yaml, else cgx's own)."
+    ),
+    set_: list[str] = typer.Option(
+        [], "--set", help="Override a config key, e.g. --set profiles.cpu.updates=300 (repeatable)."
+    ),
+    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version."),
+) -> None:
+    ctx.obj = {"config": config, "set": set_}
+
+
+@app.command("config")
+def config_show(ctx: typer.Context, as_json: bool = typer.Option(False, "--json", help="Print as JSON.")) -> None:
+    """Validate experiments.yaml (with any --set overrides) and print the resolved config."""
+    from cgx.console import get_config, print_json, user_errors
+
+    cfg = user_errors(get_config)(ctx)
+    if as_json:
+        print_json(cfg.to_dict())
+    else:
+        import yaml
+
+        typer.echo(f"# {cfg.source}: valid")
+        typer.echo(yaml.safe_dump(cfg.to_dict(), sort_keys=False, default_flow_style=None).rstrip())
+
+
+for _module in AREAS:
+    try:
+        _mod = importlib.import_module(_module)
+    except ModuleNotFoundError as _err:
+        if _err.name != _module:
+            raise
+        continue
+    _mod.register(app)
+
+
+def main() -> None:
+    app()

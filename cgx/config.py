@@ -1,0 +1,397 @@
+"""experiments.yaml -> typed, validated config.
+
+Every section of experiments.yaml is a dataclass below. Loading is strict: an unknown key, a value
+of the wrong type or a value out of range raises :class:`ConfigError`, whose message is one line
+naming the file, the dotted key and the bad value. The CLI turns it into exit code 2.
+
+Overrides (``--set a.b=c``) are applied to the raw YAML tree before validation, so they are checked
+exactly like values written in the file. The value is parsed as YAML (``--set profiles.cpu.updates=300``
+gives an int, ``--set x=[1,2]`` a list).
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, Union, get_args, get_origin
+
+import yaml
+
+DEFAULT_CONFIG = "experiments.yaml"
+
+Range = tuple[float, float]
+"""A closed interval [lo, hi], written in YAML as a two-element list."""
+
+
+class ConfigError(Exception):
+    """A bad experiments.yaml or override; ``str(err)`` is the one line shown to the user."""
+
+    def __init__(self, file: str | Path, key: str, value: Any, reason: str):
+        self.file, self.key, self.value, self.reason = str(file), key, value, reason
+        shown = repr(value) if not isinstance(value, _Missing) else "<missing>"
+        super().__init__(f"{self.file}: {key or '<top>'} = {shown}: {reason}")
+
+
+class _Missing:
+    pass
+
+
+# ---------------------------------------------------------------------------------------------
+# Sections
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class BoxSetConfig:
+    """Boxes for box pushing: sizes (edge lengths, m) and masses sampled uniformly."""
+
+    count: int = 8
+    seed: int = 0
+    size_x: Range = (0.30, 0.50)
+    size_y: Range = (0.30, 0.50)
+    size_z: Range = (0.30, 0.50)
+    mass: Range = (2.0, 4.0)
+    friction: float = 0.8
+
+
+@dataclass
+class ChairRanges:
+    """The paper's procedural chair ranges (metres)."""
+
+    height: Range = (0.70, 1.10)
+    seat_height: Range = (0.35, 0.55)
+    seat_width: Range = (0.40, 0.60)
+    seat_depth: Range = (0.40, 0.60)
+    seat_thickness: Range = (0.02, 0.05)
+    backrest_thickness: Range = (0.02, 0.05)
+    leg_section: Range = (0.03, 0.06)
+
+
+@dataclass
+class ProceduralChairSetConfig:
+    count: int = 100
+    seed: int = 1
+    ranges: ChairRanges = field(default_factory=ChairRanges)
+    mass: Range = (2.0, 4.0)
+    friction: float = 0.8
+
+
+@dataclass
+class IkeaStyleSetConfig:
+    """IKEA-style parametric furniture; ``count`` objects spread over the four families."""
+
+    count: int = 15
+    seed: int = 2
+    families: list[str] = field(default_factory=lambda: ["adde", "sandsberg", "vihals", "lovbacken"])
+    mass: Range = (2.0, 4.0)
+    friction: float = 0.8
+
+
+@dataclass
+class DishwasherSetConfig:
+    count: int = 1
+    seed: int = 3
+    door_stiffness: float = 2.0
+    door_damping: float = 1.0
+    friction: float = 0.8
+
+
+@dataclass
+class ContactsConfig:
+    """Contact candidate generation (see cgx.assets.contacts)."""
+
+    count: int = 25
+    seed: int = 0
+    height_band: Range = (0.05, 1.0)
+    antipodal_samples: int = 4000
+    friction_coefficient: float = 0.5
+    width: Range = (0.01, 0.08)
+
+
+@dataclass
+class AssetSetsConfig:
+    boxes: BoxSetConfig = field(default_factory=BoxSetConfig)
+    chairs_procedural: ProceduralChairSetConfig = field(default_factory=ProceduralChairSetConfig)
+    chairs_ikea_style: IkeaStyleSetConfig = field(default_factory=IkeaStyleSetConfig)
+    dishwasher: DishwasherSetConfig = field(default_factory=DishwasherSetConfig)
+
+
+@dataclass
+class AssetsConfig:
+    out: str = "assets"
+    sets: AssetSetsConfig = field(default_factory=AssetSetsConfig)
+    contacts: ContactsConfig = field(default_factory=ContactsConfig)
+
+
+@dataclass
+class TaskConfig:
+    """Which asset sets a task draws its objects from, and episode settings."""
+
+    sets: list[str] = field(default_factory=list)
+    episode_length_s: float = 20.0
+    goal_radius: float = 2.0
+
+
+@dataclass
+class ProfileConfig:
+    """Budgets and sizes. A profile never changes the method's logic, only how big and how long."""
+
+    num_envs: int = 256
+    num_steps_per_env: int = 24
+    updates: int = 500
+    network: Literal["mlp", "lstm"] = "mlp"
+    hidden_dims: list[int] = field(default_factory=lambda: [256, 128, 64])
+    rnn_hidden_dim: int = 256
+    learning_rate: float = 1e-4
+    episode_length_s: float | None = None
+    save_interval: int = 50
+    eval_episodes: int = 100
+    torch_threads: int = 1
+    sim_threads: int = 1
+
+
+@dataclass
+class EvaluationConfig:
+    episodes: int = 100
+    deterministic: bool = True
+    seed_offset: int = 10_000
+
+
+@dataclass
+class PathsConfig:
+    runs: str = "runs"
+    db: str = "results.sqlite"
+    reports: str = "reports"
+
+
+@dataclass
+class AblationConfig:
+    """A named variant: a method preset plus overrides (dotted keys, as with ``--set``)."""
+
+    method: str
+    set: dict[str, Any] = field(default_factory=dict)
+    description: str = ""
+
+
+@dataclass
+class Config:
+    assets: AssetsConfig = field(default_factory=AssetsConfig)
+    tasks: dict[str, TaskConfig] = field(default_factory=dict)
+    methods: list[str] = field(default_factory=lambda: ["ppo", "ppo+ws", "mc", "mc+ws", "mc+ws-noexp"])
+    profiles: dict[str, ProfileConfig] = field(default_factory=dict)
+    profile: str = "cpu"
+    seeds: int = 5
+    evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+    paths: PathsConfig = field(default_factory=PathsConfig)
+    ablations: dict[str, AblationConfig] = field(default_factory=dict)
+    source: str = field(default=DEFAULT_CONFIG, metadata={"internal": True})
+
+    def to_dict(self) -> dict[str, Any]:
+        out = dataclasses.asdict(self)
+        out.pop("source", None)
+        return out
+
+
+# YAML keys use dashes where Python fields use underscores (``chairs-procedural``).
+def _yaml_key(name: str) -> str:
+    return name.replace("_", "-") if name in _DASHED else name
+
+
+_DASHED = {"chairs_procedural", "chairs_ikea_style"}
+
+
+# ---------------------------------------------------------------------------------------------
+# Strict conversion
+# ---------------------------------------------------------------------------------------------
+
+
+def _convert(tp: Any, value: Any, key: str, file: str) -> Any:
+    origin = get_origin(tp)
+    if tp is Any:
+        return value
+    if origin in (Union, types.UnionType):
+        args = get_args(tp)
+        if value is None and type(None) in args:
+            return None
+        errors = []
+        for arg in args:
+            if arg is type(None):
+                continue
+            try:
+                return _convert(arg, value, key, file)
+            except ConfigError as err:
+                errors.append(err.reason)
+        raise ConfigError(file, key, value, " or ".join(errors))
+    if origin is Literal:
+        if value not in get_args(tp):
+            raise ConfigError(file, key, value, f"must be one of {', '.join(map(str, get_args(tp)))}")
+        return value
+    if dataclasses.is_dataclass(tp):
+        return _build(tp, value, key, file)
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(file, key, value, "must be true or false")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(file, key, value, "must be an integer")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(file, key, value, "must be a number")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(file, key, value, "must be a string")
+        return value
+    if origin is tuple:  # Range
+        args = get_args(tp)
+        if not isinstance(value, (list, tuple)) or len(value) != len(args):
+            raise ConfigError(file, key, value, f"must be a list of {len(args)} numbers [lo, hi]")
+        out = tuple(_convert(a, v, f"{key}[{i}]", file) for i, (a, v) in enumerate(zip(args, value)))
+        if tp == Range and out[0] > out[1]:
+            raise ConfigError(file, key, value, "lower bound is above upper bound")
+        return out
+    if origin is list:
+        (arg,) = get_args(tp)
+        if not isinstance(value, list):
+            raise ConfigError(file, key, value, "must be a list")
+        return [_convert(arg, v, f"{key}[{i}]", file) for i, v in enumerate(value)]
+    if origin is dict:
+        _, arg = get_args(tp)
+        if not isinstance(value, dict):
+            raise ConfigError(file, key, value, "must be a mapping")
+        return {str(k): _convert(arg, v, f"{key}.{k}" if key else str(k), file) for k, v in value.items()}
+    raise TypeError(f"unsupported config type {tp!r}")  # a bug in this module, not user input
+
+
+def _build(cls: type, data: Any, key: str, file: str) -> Any:
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(file, key, data, "must be a mapping")
+    hints = typing.get_type_hints(cls)
+    fields = {_yaml_key(f.name): f for f in dataclasses.fields(cls) if not f.metadata.get("internal")}
+    for k in data:
+        if k not in fields:
+            sub = f"{key}.{k}" if key else str(k)
+            raise ConfigError(file, sub, data[k], f"unknown key (known: {', '.join(sorted(fields))})")
+    kwargs = {}
+    for ykey, f in fields.items():
+        sub = f"{key}.{ykey}" if key else ykey
+        if ykey in data:
+            kwargs[f.name] = _convert(hints[f.name], data[ykey], sub, file)
+        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            raise ConfigError(file, sub, _Missing(), "required key is missing")
+    return cls(**kwargs)
+
+
+def _check(cond: bool, file: str, key: str, value: Any, reason: str) -> None:
+    if not cond:
+        raise ConfigError(file, key, value, reason)
+
+
+def _validate(cfg: Config) -> None:
+    f = cfg.source
+    _check(cfg.profile in cfg.profiles, f, "profile", cfg.profile, f"no such profile (known: {', '.join(cfg.profiles)})")
+    _check(cfg.seeds >= 1, f, "seeds", cfg.seeds, "must be at least 1")
+    for name, p in cfg.profiles.items():
+        for attr in ("num_envs", "num_steps_per_env", "updates", "save_interval", "eval_episodes",
+                     "torch_threads", "sim_threads", "rnn_hidden_dim"):
+            v = getattr(p, attr)
+            _check(v >= 1, f, f"profiles.{name}.{attr}", v, "must be at least 1")
+        _check(p.learning_rate > 0, f, f"profiles.{name}.learning_rate", p.learning_rate, "must be positive")
+    known_sets = {_yaml_key(x.name) for x in dataclasses.fields(AssetSetsConfig)}
+    for name, t in cfg.tasks.items():
+        for i, s in enumerate(t.sets):
+            _check(s in known_sets, f, f"tasks.{name}.sets[{i}]", s, f"no such asset set (known: {', '.join(sorted(known_sets))})")
+        _check(t.episode_length_s > 0, f, f"tasks.{name}.episode_length_s", t.episode_length_s, "must be positive")
+    c = cfg.assets.contacts
+    _check(c.count >= 1, f, "assets.contacts.count", c.count, "must be at least 1")
+    for sname in ("boxes", "chairs_procedural", "chairs_ikea_style", "dishwasher"):
+        s = getattr(cfg.assets.sets, sname)
+        _check(s.count >= 1, f, f"assets.sets.{_yaml_key(sname)}.count", s.count, "must be at least 1")
+
+
+# ---------------------------------------------------------------------------------------------
+# Overrides and loading
+# ---------------------------------------------------------------------------------------------
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """``"a.b=c"`` -> ``("a.b", yaml-parsed c)``; raises ConfigError on a malformed item."""
+    if "=" not in text or not text.split("=", 1)[0].strip():
+        raise ConfigError("--set", text, text, "expected KEY=VALUE, e.g. profiles.cpu.updates=300")
+    key, raw = text.split("=", 1)
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError:
+        value = raw
+    return key.strip(), value
+
+
+def apply_overrides(raw: dict, overrides: dict[str, Any] | list[str], file: str = "--set") -> dict:
+    """Return a copy of the raw YAML tree with dotted-key overrides applied.
+
+    Intermediate mappings are created when missing (``tasks.new_task.sets=[boxes]``); whether the
+    final key is allowed is decided by validation, which names the key.
+    """
+    if isinstance(overrides, list):
+        overrides = dict(parse_override(o) for o in overrides)
+    out = copy.deepcopy(raw)
+    for dotted, value in overrides.items():
+        parts = dotted.split(".")
+        node = out
+        for i, part in enumerate(parts[:-1]):
+            nxt = node.get(part) if isinstance(node, dict) else None
+            if nxt is None:
+                nxt = node[part] = {}
+            if not isinstance(nxt, dict):
+                raise ConfigError(file, ".".join(parts[: i + 1]), nxt, "is not a mapping, cannot set a key below it")
+            node = nxt
+        node[parts[-1]] = value
+    return out
+
+
+def read_yaml(path: str | Path) -> dict:
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError(path, "", _Missing(), "file not found")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "?"
+        raise ConfigError(path, "", _Missing(), f"malformed YAML at {where}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(path, "", data, "top level must be a mapping")
+    return data
+
+
+def from_raw(raw: dict, source: str = DEFAULT_CONFIG) -> Config:
+    cfg = _build(Config, raw, "", source)
+    cfg.source = source
+    _validate(cfg)
+    return cfg
+
+
+def load_config(path: str | Path = DEFAULT_CONFIG, overrides: list[str] | dict[str, Any] | None = None) -> Config:
+    """Load and validate experiments.yaml, with optional ``--set`` overrides applied first."""
+    raw = read_yaml(path)
+    if overrides:
+        raw = apply_overrides(raw, overrides)
+    return from_raw(raw, str(path))
+
+
+def default_config() -> Config:
+    """The config used when no experiments.yaml is found: the file shipped with cgx's repo, else defaults."""
+    here = Path(__file__).resolve().parent.parent / DEFAULT_CONFIG
+    if here.exists():
+        return load_config(here)
+    return from_raw({"profiles": {"cpu": {}}}, "<defaults>")

@@ -1,0 +1,1 @@
+"""cgx.sim.tasks."""

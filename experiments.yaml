@@ -1,0 +1,98 @@
+# cgx experiment configuration. Every key is validated (cgx/config.py); override any of them on the
+# command line with --set a.b=c. Paper numbers: see ../shared/design.md, "Paper numbers".
+
+assets:
+  out: assets
+  sets:
+    boxes:
+      count: 8
+      seed: 0
+      size_x: [0.30, 0.50]
+      size_y: [0.30, 0.50]
+      size_z: [0.30, 0.50]
+      mass: [2.0, 4.0]          # the paper's object-mass randomisation range (kg)
+    chairs-procedural:          # the paper's procedural chair ranges (m)
+      count: 100
+      seed: 1
+      ranges:
+        height: [0.70, 1.10]
+        seat_height: [0.35, 0.55]
+        seat_width: [0.40, 0.60]
+        seat_depth: [0.40, 0.60]
+        seat_thickness: [0.02, 0.05]
+        backrest_thickness: [0.02, 0.05]
+        leg_section: [0.03, 0.06]
+      mass: [2.0, 4.0]
+    chairs-ikea-style:          # 15 IKEA-style parametric models (paper: 15 IKEA chairs)
+      count: 15
+      seed: 2
+      families: [adde, sandsberg, vihals, lovbacken]
+      mass: [2.0, 4.0]
+    dishwasher:
+      count: 1
+      seed: 3
+  contacts:
+    count: 25                   # the paper samples 25 candidates per object
+    seed: 0
+    height_band: [0.05, 1.0]    # end-effector reachable heights (m)
+
+tasks:
+  box_push:
+    sets: [boxes]
+    episode_length_s: 20.0
+    goal_radius: 2.0            # goals uniform in a 2 m disk around the object (paper)
+  chair_transport:
+    sets: [chairs-procedural, chairs-ikea-style]   # paper: 100 procedural + 15 IKEA chairs
+    episode_length_s: 20.0
+    goal_radius: 2.0
+  dishwasher_open:
+    sets: [dishwasher]
+    episode_length_s: 10.0
+    goal_radius: 0.0
+
+methods: [ppo, ppo+ws, mc, mc+ws, mc+ws-noexp]
+
+profiles:
+  paper:                        # the paper's settings (GPU scale)
+    num_envs: 4096
+    num_steps_per_env: 24
+    updates: 15000
+    network: lstm
+    hidden_dims: [256, 128, 64]
+    rnn_hidden_dim: 256
+    learning_rate: 1.0e-4
+    save_interval: 500
+    eval_episodes: 1000
+  cpu:                          # a 2-core machine, well under an hour a run
+    num_envs: 256
+    num_steps_per_env: 24
+    updates: 600
+    network: mlp
+    hidden_dims: [256, 128, 64]
+    learning_rate: 1.0e-4
+    save_interval: 50
+    eval_episodes: 200
+  smoke:                        # seconds: tests and the demo
+    num_envs: 16
+    num_steps_per_env: 8
+    updates: 4
+    network: mlp
+    hidden_dims: [32, 32]
+    learning_rate: 1.0e-4
+    save_interval: 2
+    eval_episodes: 4
+
+profile: cpu
+seeds: 5
+
+evaluation:
+  episodes: 100
+  deterministic: true           # mean action; --stochastic samples
+  seed_offset: 10000
+
+paths:
+  runs: runs
+  db: results.sqlite
+  reports: reports
+
+ablations: {}
