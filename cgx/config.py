@@ -110,6 +110,7 @@ class ContactsConfig:
     antipodal_samples: int = 4000
     friction_coefficient: float = 0.5
     width: Range = (0.01, 0.08)
+    free_space: float = 0.03  # m of clearance along the normal (room for the hook)
 
 
 @dataclass
@@ -175,6 +176,7 @@ class AblationConfig:
     method: str
     set: dict[str, Any] = field(default_factory=dict)
     description: str = ""
+    tasks: list[str] = field(default_factory=list)  # the tasks it applies to (empty: any)
 
 
 @dataclass
