@@ -1,0 +1,47 @@
+"""``cgx methods``: the method presets, PPO settings and weight schedules, from cgx.rl.methods."""
+
+from __future__ import annotations
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("methods")
+    def methods_cmd(
+        as_json: bool = typer.Option(False, "--json", help="Print as JSON."),
+    ) -> None:
+        """List the method presets (ppo, ppo+ws, mc, mc+ws, mc+ws-noexp) with their weights and PPO settings."""
+        from cgx.console import console, print_json
+        from cgx.rl import methods as m
+
+        info = m.describe()
+        if as_json:
+            print_json(info)
+            return
+        from rich.table import Table
+
+        lo, hi = info["window"]["fraction_of_run"]
+        table = Table(title="cgx methods", show_lines=False)
+        for col in ("method", "critic heads", "task", "exploration", "regularisation", "description"):
+            table.add_column(col)
+        for name, p in info["presets"].items():
+            cells = []
+            for g in m.GROUP_NAMES:
+                spec = p["schedules"].get(g)
+                if spec is None:
+                    cells.append("-")
+                elif spec["kind"] == "constant":
+                    cells.append(f"{spec['value']:g}")
+                else:
+                    cells.append(f"{spec['from']:g} -> {spec['to']:g}")
+            table.add_row(name, ", ".join(p["critic_heads"]), *cells, p["description"])
+        console.print(table)
+        w = info["window"]
+        console.print(
+            f"schedule window: linear between {lo:.3g} and {hi:.3g} of the run's updates "
+            f"(paper: {w['paper_updates'][0]}..{w['paper_updates'][1]} of {w['paper_total_updates']})"
+        )
+        console.print("PPO: " + ", ".join(f"{k}={v}" for k, v in info["ppo"].items()))
+        console.print("multi-critic: " + ", ".join(f"{k}={v}" for k, v in info["multi_critic"].items()))
+        for k, v in info["networks"].items():
+            console.print(f"network {k}: {v}")

@@ -1,0 +1,239 @@
+"""The five method presets and the rsl_rl train_cfg each one becomes.
+
+Every number that comes from the paper lives here, once (design.md, "Paper numbers"); ``cgx methods``
+prints them. A profile (cgx.config.ProfileConfig) changes budgets and sizes, never the method:
+the weight-schedule window is stored as fractions of the run's own total updates, so the paper's
+"5k to 10k updates" of its ~15k-update run (fractions 1/3 and 2/3) lands at the same relative place
+in a 600-update CPU run.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+from cgx.errors import CgxError
+from cgx.rl import schedules
+
+GROUP_NAMES = ("task", "exploration", "regularisation")
+"""The env's reward groups, in column order of ``extras["reward_groups"]``."""
+
+ALGORITHM_CLASS = "cgx.rl.multi_critic:MultiCriticPPO"
+
+# --- the paper's numbers ----------------------------------------------------------------------
+
+INITIAL_WEIGHTS = {"task": 0.75, "exploration": 0.10, "regularisation": 0.15}
+"""Group weights at the start (and throughout, for the fixed-weight methods)."""
+FINAL_WEIGHTS = {"task": 0.75, "exploration": 0.01, "regularisation": 0.24}
+"""Group weights after the schedule window."""
+PAPER_WINDOW_UPDATES = (5000, 10000)
+"""The paper's linear window, in updates ..."""
+PAPER_TOTAL_UPDATES = 15000
+"""... of a run this long (the `paper` profile); the window scales with a run's own length."""
+WINDOW_FRACTION = (PAPER_WINDOW_UPDATES[0] / PAPER_TOTAL_UPDATES, PAPER_WINDOW_UPDATES[1] / PAPER_TOTAL_UPDATES)
+
+PPO_SETTINGS: dict[str, Any] = {
+    # Paper, Table "PPO Parameters".
+    "learning_rate": 1.0e-4,
+    "gamma": 0.99,
+    "lam": 0.95,
+    "clip_param": 0.2,
+    "desired_kl": 0.01,
+    "schedule": "adaptive",
+    "num_learning_epochs": 5,
+    "num_mini_batches": 4,
+    # Not in the paper: rsl_rl's defaults.
+    "value_loss_coef": 1.0,
+    "entropy_coef": 0.01,
+    "max_grad_norm": 1.0,
+    "use_clipped_value_loss": True,
+    "optimizer": "adam",
+}
+
+MULTI_CRITIC_SETTINGS: dict[str, Any] = {
+    # Per-head normalisation then the weighted sum (the paper); "raw" for the ablation.
+    "advantage_mix": "normalised",
+    # 0: plain normalisation as rsl_rl's (the paper does not say it uses a floor).
+    "advantage_std_floor": 0.0,
+}
+
+MULTI_CRITIC_MIXES = ("normalised", "raw")
+
+NETWORKS = ("mlp", "lstm")
+ACTIVATION = "elu"
+INIT_STD = 1.0
+
+
+@dataclass(frozen=True)
+class MethodPreset:
+    """One method: which reward groups, one critic or one head per group, and the weight schedules."""
+
+    name: str
+    description: str
+    multi_critic: bool
+    groups: tuple[str, ...]
+    schedules: Mapping[str, dict] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "description": self.description,
+            "multi_critic": self.multi_critic,
+            "critic_heads": list(self.groups) if self.multi_critic else ["scalar"],
+            "groups": list(self.groups),
+            "schedules": copy.deepcopy(dict(self.schedules)),
+        }
+
+
+def _fixed(groups: tuple[str, ...]) -> dict[str, dict]:
+    return {g: {"kind": "constant", "value": INITIAL_WEIGHTS[g]} for g in groups}
+
+
+def _scheduled(groups: tuple[str, ...]) -> dict[str, dict]:
+    out = {}
+    for g in groups:
+        if INITIAL_WEIGHTS[g] == FINAL_WEIGHTS[g]:
+            out[g] = {"kind": "constant", "value": INITIAL_WEIGHTS[g]}
+        else:
+            out[g] = {"kind": "linear", "from": INITIAL_WEIGHTS[g], "to": FINAL_WEIGHTS[g],
+                      "start": WINDOW_FRACTION[0], "end": WINDOW_FRACTION[1], "unit": "fraction"}
+    return out
+
+
+_ALL = GROUP_NAMES
+_NOEXP = ("task", "regularisation")
+
+PRESETS: dict[str, MethodPreset] = {
+    "ppo": MethodPreset("ppo", "PPO, one critic; groups scalarised with fixed weights 0.75/0.10/0.15",
+                        False, _ALL, _fixed(_ALL)),
+    "ppo+ws": MethodPreset("ppo+ws", "PPO, one critic; the weight schedule applied to the reward (moving target)",
+                           False, _ALL, _scheduled(_ALL)),
+    "mc": MethodPreset("mc", "Multi-Critic PPO, one head per group, fixed weights 0.75/0.10/0.15",
+                       True, _ALL, _fixed(_ALL)),
+    "mc+ws": MethodPreset("mc+ws", "Multi-Critic PPO + weight schedule (the paper's method)",
+                          True, _ALL, _scheduled(_ALL)),
+    "mc+ws-noexp": MethodPreset("mc+ws-noexp", "as mc+ws without the exploration group (no contact guidance)",
+                                True, _NOEXP, _scheduled(_NOEXP)),
+}
+
+
+def get_preset(method: str) -> MethodPreset:
+    if method not in PRESETS:
+        raise CgxError(f"unknown method {method!r} (known: {', '.join(PRESETS)})")
+    return PRESETS[method]
+
+
+def group_weights(method: str, update: float, total_updates: int) -> list[float]:
+    """The weights of (task, exploration, regularisation) at ``update`` of a ``total_updates`` run.
+
+    A group the method does not use has weight 0.
+    """
+    preset = get_preset(method)
+    return schedules.weights(preset.schedules, GROUP_NAMES, update, total_updates)
+
+
+def network_cfgs(profile: Any) -> tuple[dict, dict]:
+    """(actor, critic) model configs for rsl_rl from a profile's network settings.
+
+    ``lstm``: the paper's LSTM(256) + MLP [256, 128, 64] ELU (sizes from the profile); ``mlp``: the
+    MLP alone (CPU profiles). The critic has the same trunk; its H heads are the last layer's
+    outputs (set by MultiCriticPPO). The actor's output is a Gaussian with a learned std.
+    """
+    if profile.network not in NETWORKS:
+        raise CgxError(f"profile network = {profile.network!r}: must be one of {', '.join(NETWORKS)}")
+    base: dict[str, Any] = {"hidden_dims": list(profile.hidden_dims), "activation": ACTIVATION, "obs_normalization": True}
+    if profile.network == "lstm":
+        base.update({"class_name": "rsl_rl.models:RNNModel", "rnn_type": "lstm",
+                     "rnn_hidden_dim": int(profile.rnn_hidden_dim), "rnn_num_layers": 1})
+    else:
+        base["class_name"] = "rsl_rl.models:MLPModel"
+    actor = dict(base, distribution_cfg={"class_name": "rsl_rl.modules:GaussianDistribution",
+                                         "init_std": INIT_STD, "std_type": "scalar"})
+    critic = dict(base)
+    return actor, critic
+
+
+def build_train_cfg(method: str, profile: Any, overrides: Mapping[str, Any] | None = None) -> dict:
+    """The complete rsl_rl ``OnPolicyRunner`` train_cfg for ``method`` under ``profile``.
+
+    ``profile`` is a :class:`cgx.config.ProfileConfig`. ``overrides`` maps dotted keys of this
+    dict to values (``{"algorithm.advantage_mix": "raw"}``, as an ablation's ``set``); a key that
+    does not exist is an error, so a typo cannot pass silently.
+    """
+    preset = get_preset(method)
+    actor, critic = network_cfgs(profile)
+    algorithm = {
+        "class_name": ALGORITHM_CLASS,
+        **PPO_SETTINGS,
+        "learning_rate": float(profile.learning_rate),
+        "normalize_advantage_per_mini_batch": False,
+        "multi_critic": preset.multi_critic,
+        "groups": list(preset.groups),
+        "group_schedules": copy.deepcopy(dict(preset.schedules)),
+        "total_updates": int(profile.updates),
+        **MULTI_CRITIC_SETTINGS,
+    }
+    cfg: dict[str, Any] = {
+        "num_steps_per_env": int(profile.num_steps_per_env),
+        "max_iterations": int(profile.updates),
+        "save_interval": int(profile.save_interval),
+        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+        "algorithm": algorithm,
+        "actor": actor,
+        "critic": critic,
+        "logger": "tensorboard",
+        "check_for_nan": True,
+        "torch_compile_mode": None,
+        "method": method,
+    }
+    for key, value in (overrides or {}).items():
+        _set_dotted(cfg, key, value)
+    _validate(cfg)
+    return cfg
+
+
+def _set_dotted(cfg: dict, key: str, value: Any) -> None:
+    parts = key.split(".")
+    node: Any = cfg
+    for i, part in enumerate(parts):
+        if not isinstance(node, dict) or part not in node:
+            where = ".".join(parts[:i]) or "<train cfg>"
+            known = ", ".join(sorted(node)) if isinstance(node, dict) else "not a mapping"
+            raise CgxError(f"override {key} = {value!r}: no key {part!r} under {where} (known: {known})")
+        if i == len(parts) - 1:
+            node[part] = copy.deepcopy(value)
+        else:
+            node = node[part]
+
+
+def _validate(cfg: dict) -> None:
+    alg = cfg["algorithm"]
+    groups = alg["groups"]
+    for g in groups:
+        if g not in GROUP_NAMES:
+            raise CgxError(f"algorithm.groups: {g!r} is not a reward group (known: {', '.join(GROUP_NAMES)})")
+    if set(alg["group_schedules"]) != set(groups):
+        raise CgxError(f"algorithm.group_schedules: keys {sorted(alg['group_schedules'])} must match groups {groups}")
+    for g, spec in alg["group_schedules"].items():
+        schedules.validate(spec, f"algorithm.group_schedules.{g}")
+    if alg["advantage_mix"] not in MULTI_CRITIC_MIXES:
+        raise CgxError(f"algorithm.advantage_mix = {alg['advantage_mix']!r}: must be one of {', '.join(MULTI_CRITIC_MIXES)}")
+
+
+def describe() -> dict[str, Any]:
+    """Everything ``cgx methods --json`` prints: presets, PPO settings, networks, the window."""
+    return {
+        "groups": list(GROUP_NAMES),
+        "initial_weights": dict(INITIAL_WEIGHTS),
+        "final_weights": dict(FINAL_WEIGHTS),
+        "window": {"paper_updates": list(PAPER_WINDOW_UPDATES), "paper_total_updates": PAPER_TOTAL_UPDATES,
+                   "fraction_of_run": list(WINDOW_FRACTION)},
+        "ppo": dict(PPO_SETTINGS),
+        "multi_critic": dict(MULTI_CRITIC_SETTINGS),
+        "networks": {
+            "lstm": "actor/critic: LSTM(rnn_hidden_dim) + MLP(hidden_dims) ELU; actor Gaussian; critic heads at the last layer",
+            "mlp": "actor/critic: MLP(hidden_dims) ELU; actor Gaussian; critic heads at the last layer",
+        },
+        "presets": {name: p.to_dict() for name, p in PRESETS.items()},
+    }
