@@ -1,0 +1,216 @@
+"""``cgx report NAME``: the paper's figures, tables and statistics from the results store."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+report_app = typer.Typer(
+    help=(
+        "Figures, tables and statistics from the results store. Each report writes "
+        "OUT/NAME.png, .pdf and .csv (the plotted numbers); `table` also writes .md and .tex."
+    ),
+    no_args_is_help=True,
+)
+
+DB = typer.Option(None, "--db", help="Results store (default: paths.db of the config, results.sqlite).")
+OUT = typer.Option(None, "--out", help="Output folder (default: paths.reports of the config, reports/).")
+TASK = typer.Option([], "--task", help="Only this task (repeatable).")
+METHOD = typer.Option([], "--method", help="Only this method, e.g. mc+ws (repeatable).")
+VARIANT = typer.Option(None, "--variant", help="Only this ablation variant; 'none' is the plain method (repeatable).")
+PROFILE = typer.Option(None, "--profile", help="Profile of the runs (needed when the store mixes profiles).")
+STOCHASTIC = typer.Option(False, "--stochastic", help="Use the stochastic (sampled-action) evaluation episodes.")
+CHECKPOINT = typer.Option(None, "--checkpoint", help="Evaluation checkpoint (default: each run's last one).")
+
+
+def _paths(ctx: typer.Context, db: Optional[Path], out: Optional[Path]) -> tuple[Path, Path]:
+    from cgx.console import get_config
+
+    if db is not None and out is not None:
+        return db, out
+    cfg = get_config(ctx)
+    return db or Path(cfg.paths.db), out or Path(cfg.paths.reports)
+
+
+def _selection(task, method, variant, profile, stochastic, checkpoint):
+    from cgx.report.data import Selection
+
+    return Selection(tasks=tuple(task), methods=tuple(method), variants=tuple(variant) if variant else None,
+                     profile=profile, deterministic=not stochastic, checkpoint=checkpoint)
+
+
+def _emit(report, out: Path) -> None:
+    from cgx.console import console, err_console
+    from cgx.report.reports import write
+
+    paths = write(report, out)
+    for note in report.notes:
+        err_console.print(f"[yellow]note:[/] {note}", highlight=False, soft_wrap=True)
+    console.print(f"[bold]{report.name}[/]: " + ", ".join(str(p) for p in paths), highlight=False, soft_wrap=True)
+
+
+def _store_report(name: str):
+    """A command that opens the store, builds report ``name`` and writes it."""
+
+    def command(
+        ctx: typer.Context,
+        db: Optional[Path] = DB,
+        out: Optional[Path] = OUT,
+        task: list[str] = TASK,
+        method: list[str] = METHOD,
+        variant: Optional[list[str]] = VARIANT,
+        profile: Optional[str] = PROFILE,
+        stochastic: bool = STOCHASTIC,
+        checkpoint: Optional[int] = CHECKPOINT,
+    ) -> None:
+        from cgx.console import user_errors
+
+        @user_errors
+        def run() -> None:
+            from cgx.report import reports
+            from cgx.report.data import Store
+
+            db_, out_ = _paths(ctx, db, out)
+            sel = _selection(task, method, variant, profile, stochastic, checkpoint)
+            with Store(db_) as store:
+                report = getattr(reports, f"build_{name}")(store, sel)
+            _emit(report, out_)
+
+        run()
+
+    return command
+
+
+_DOCS = {
+    "fig5": "Outcome rates (success, missed contact, tipover, timeout; collision where any) per method, "
+            "one panel per task; mean over seeds with the seed std (the paper's Fig. 5).",
+    "table": "Success and each failure mode (mean ± std over seeds) and completion time per task and method: "
+             "CSV, Markdown and LaTeX (booktabs).",
+    "curves": "Training curves: success and each reward group's return against samples, mean ± std over seeds.",
+    "dishwasher": "Fraction of steps with an arm joint within 10 % of its limit per method, and the change "
+                  "against PPO (the paper reports -59 %).",
+}
+
+for _name, _doc in _DOCS.items():
+    _fn = _store_report(_name)
+    _fn.__doc__ = _doc
+    report_app.command(_name)(_fn)
+
+
+@report_app.command("stats")
+def stats_cmd(
+    ctx: typer.Context,
+    db: Optional[Path] = DB,
+    out: Optional[Path] = OUT,
+    task: list[str] = TASK,
+    method: list[str] = METHOD,
+    variant: Optional[list[str]] = VARIANT,
+    profile: Optional[str] = PROFILE,
+    stochastic: bool = STOCHASTIC,
+    checkpoint: Optional[int] = CHECKPOINT,
+    reps: int = typer.Option(50_000, "--reps", min=100, help="Bootstrap replicates."),
+    seed: int = typer.Option(0, "--seed", help="Bootstrap seed (the CIs are repeatable)."),
+) -> None:
+    """IQM of success with 95 % stratified-bootstrap CIs per method, and the probability of improvement of MC+WS over each baseline (rliable's methods, Agarwal et al. 2021)."""
+    from cgx.console import user_errors
+
+    @user_errors
+    def run() -> None:
+        from cgx.report import reports
+        from cgx.report.data import Store
+
+        db_, out_ = _paths(ctx, db, out)
+        sel = _selection(task, method, variant, profile, stochastic, checkpoint)
+        with Store(db_) as store:
+            report = reports.build_stats(store, sel, reps=reps, seed=seed)
+        _emit(report, out_)
+
+    run()
+
+
+@report_app.command("schedule")
+def schedule_cmd(
+    ctx: typer.Context,
+    db: Optional[Path] = DB,
+    out: Optional[Path] = OUT,
+    task: list[str] = TASK,
+    method: list[str] = METHOD,
+    variant: Optional[list[str]] = VARIANT,
+    profile: Optional[str] = PROFILE,
+    presets: bool = typer.Option(False, "--presets", help="Plot the method presets' schedules; no store needed."),
+    updates: Optional[int] = typer.Option(None, "--updates", help="Run length for --presets (default: the profile's updates)."),
+) -> None:
+    """Group weights (task, exploration, regularisation) against updates for each method: the logged weight/* metrics (what ran), or the presets' schedules (--presets)."""
+    from cgx.console import user_errors
+
+    @user_errors
+    def run() -> None:
+        from cgx.console import get_config
+        from cgx.report import reports
+        from cgx.report.data import Store
+
+        cfg = get_config(ctx)
+        db_, out_ = _paths(ctx, db, out)
+        sel = _selection(task, method, variant, profile, False, None)
+        prof = cfg.profiles.get(profile or cfg.profile)
+        total = updates or (prof.updates if prof else None)
+        methods = list(method) or list(cfg.methods)
+        if presets:
+            report = reports.build_schedule(None, sel, methods, total)
+        else:
+            with Store(db_) as store:
+                report = reports.build_schedule(store, sel, methods, total)
+        _emit(report, out_)
+
+    run()
+
+
+@report_app.command("all")
+def all_cmd(
+    ctx: typer.Context,
+    db: Optional[Path] = DB,
+    out: Optional[Path] = OUT,
+    task: list[str] = TASK,
+    method: list[str] = METHOD,
+    variant: Optional[list[str]] = VARIANT,
+    profile: Optional[str] = PROFILE,
+    stochastic: bool = STOCHASTIC,
+) -> None:
+    """Every report the store has data for; says which were skipped and why."""
+    from cgx.console import err_console, user_errors
+
+    @user_errors
+    def run() -> None:
+        from cgx.errors import CgxError
+        from cgx.report import reports
+        from cgx.report.data import Store
+
+        db_, out_ = _paths(ctx, db, out)
+        sel = _selection(task, method, variant, profile, stochastic, None)
+        made = 0
+        with Store(db_) as store:
+            store.runs(sel, need=None)  # an empty store or selection: one clear error, exit 2
+            for name in ("fig5", "table", "curves", "stats", "dishwasher"):
+                try:
+                    report = getattr(reports, f"build_{name}")(store, sel)
+                except CgxError as err:
+                    err_console.print(f"[yellow]skipped {name}:[/] {err}", highlight=False, soft_wrap=True)
+                    continue
+                _emit(report, out_)
+                made += 1
+            try:
+                report = reports.build_schedule(store, sel, [], None)
+                _emit(report, out_)
+                made += 1
+            except CgxError as err:
+                err_console.print(f"[yellow]skipped schedule:[/] {err}", highlight=False, soft_wrap=True)
+        if not made:
+            raise CgxError(f"{db_}: no report could be made from the selected runs")
+
+    run()
+
+
+def register(app: typer.Typer) -> None:
+    app.add_typer(report_app, name="report")

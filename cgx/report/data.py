@@ -1,0 +1,229 @@
+"""Read the results store (SQLite) into pandas for the reports.
+
+The reports read the store's SQL schema directly (see ``notes/interfaces.md``, "Results store")
+rather than through the writer's Python API: a report can then run anywhere the ``.sqlite`` file
+is, and never writes to it (the connection is read-only).
+
+Which rows a report uses is one :class:`Selection`: tasks, methods, ablation variants, the
+profile, deterministic or stochastic evaluation and the checkpoint. Two rules keep the numbers
+honest:
+
+- one run per (task, method, variant, profile, seed): if a seed was trained more than once (a
+  changed config gives a new config hash), the newest run with evaluation episodes counts;
+- one checkpoint per run: the last evaluated one unless ``checkpoint`` names another.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from cgx.errors import CgxError
+from cgx.report.names import group_key, label, task_key
+
+RUN_COLUMNS = ["run_id", "task", "method", "variant", "seed", "profile", "status", "updates",
+               "total_updates", "samples", "config_hash"]
+GROUP = ["task", "method", "variant"]
+
+
+@dataclass(frozen=True)
+class Selection:
+    """Which runs and episodes a report uses. Empty tuples mean "all"."""
+
+    tasks: tuple[str, ...] = ()
+    methods: tuple[str, ...] = ()
+    variants: tuple[str, ...] | None = None  # None: every variant; "" (or "none") is the base method
+    profile: str | None = None  # None: the only profile in the store (an error if several)
+    deterministic: bool = True
+    checkpoint: int | None = None  # None: each run's last evaluated checkpoint
+
+    def describe_filters(self) -> str:
+        parts = [f"--task {t}" for t in self.tasks] + [f"--method {m}" for m in self.methods]
+        parts += [f"--variant {v or 'none'}" for v in (self.variants or ())]
+        if self.profile:
+            parts.append(f"--profile {self.profile}")
+        return " ".join(parts)
+
+
+class Store:
+    """A read-only view of one results store file."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        if not self.path.exists():
+            raise CgxError(f"{self.path}: no results store here (train with `cgx run`, or name one with --db)")
+        try:
+            self.conn = sqlite3.connect(f"file:{self.path.resolve()}?mode=ro", uri=True)
+            tables = {r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+        except sqlite3.DatabaseError as err:
+            raise CgxError(f"{self.path}: not a readable SQLite results store ({err})") from None
+        missing = {"runs", "episodes", "metrics"} - tables
+        if "runs" in missing:
+            raise CgxError(f"{self.path}: not a cgx results store (no 'runs' table)")
+        self.tables = tables
+
+    def close(self) -> None:
+        self.conn.close()
+
+    def __enter__(self) -> "Store":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def _query(self, sql: str, params: tuple = ()) -> pd.DataFrame:
+        try:
+            return pd.read_sql_query(sql, self.conn, params=params)
+        except (sqlite3.DatabaseError, pd.errors.DatabaseError) as err:
+            raise CgxError(f"{self.path}: cannot read the store ({err})") from None
+
+    # -- runs ------------------------------------------------------------------------------
+
+    def all_runs(self) -> pd.DataFrame:
+        df = self._query("SELECT * FROM runs")
+        df = df.rename(columns={"id": "run_id"})
+        for col in RUN_COLUMNS:
+            if col not in df.columns:
+                df[col] = np.nan
+        df["variant"] = df["variant"].fillna("").astype(str)
+        df["profile"] = df["profile"].fillna("").astype(str)
+        return df
+
+    def runs(self, sel: Selection, need: str = "episodes") -> pd.DataFrame:
+        """The runs the selection names, one per seed, with the resolved profile.
+
+        ``need`` is the table a run must have rows in to count ("episodes", "metrics" or None).
+        Raises CgxError with a one-line message when nothing matches.
+        """
+        df = self.all_runs()
+        if df.empty:
+            raise CgxError(f"{self.path}: the store holds no runs yet (train and evaluate with `cgx run` first)")
+        df = df[df["status"].fillna("") != "failed"]
+        avail = _available(df)
+        if sel.tasks:
+            df = df[df["task"].isin(sel.tasks)]
+        if sel.methods:
+            df = df[df["method"].isin(sel.methods)]
+        if sel.variants is not None:
+            wanted = {"" if v in ("", "none") else v for v in sel.variants}
+            df = df[df["variant"].isin(wanted)]
+        if need and need in self.tables and not df.empty:
+            if need == "episodes":
+                have = self._query(
+                    "SELECT DISTINCT run_id FROM episodes WHERE deterministic = ?", (int(sel.deterministic),))
+            else:
+                have = self._query(f"SELECT DISTINCT run_id FROM {need}")
+            df = df[df["run_id"].isin(have["run_id"])]
+        elif need and need not in self.tables:
+            df = df.iloc[0:0]
+        if df.empty:
+            what = {"episodes": (" with " + ("deterministic" if sel.deterministic else "stochastic")
+                                 + " evaluation episodes"),
+                    "metrics": " with training metrics"}.get(need or "", "")
+            filt = sel.describe_filters()
+            raise CgxError(f"{self.path}: no runs{what} match{(' ' + filt) if filt else ''} (store has {avail})")
+        profiles = sorted(df["profile"].unique())
+        if sel.profile is not None:
+            df = df[df["profile"] == sel.profile]
+            if df.empty:
+                raise CgxError(f"{self.path}: no matching runs of profile {sel.profile!r} (profiles here: {', '.join(profiles)})")
+        elif len(profiles) > 1:
+            raise CgxError(f"{self.path}: the matching runs mix profiles {', '.join(profiles)}; choose one with --profile")
+        # One run per seed: the newest.
+        df = df.sort_values("run_id").drop_duplicates(GROUP + ["profile", "seed"], keep="last")
+        return df[RUN_COLUMNS].reset_index(drop=True)
+
+    # -- episodes --------------------------------------------------------------------------
+
+    def episodes(self, sel: Selection) -> pd.DataFrame:
+        """Evaluation episodes of the selected runs at one checkpoint each, with run columns."""
+        runs = self.runs(sel, need="episodes")
+        ids = tuple(int(i) for i in runs["run_id"])
+        marks = ",".join("?" * len(ids))
+        ep = self._query(
+            f"SELECT * FROM episodes WHERE deterministic = ? AND run_id IN ({marks})",
+            (int(sel.deterministic), *ids))
+        if sel.checkpoint is not None:
+            ep = ep[ep["checkpoint"] == sel.checkpoint]
+            if ep.empty:
+                raise CgxError(f"{self.path}: no evaluation episodes at checkpoint {sel.checkpoint} for the selected runs")
+        else:
+            last = ep.groupby("run_id")["checkpoint"].transform("max")
+            ep = ep[ep["checkpoint"] == last]
+        ep = ep.merge(runs[["run_id", "task", "method", "variant", "seed", "profile"]], on="run_id")
+        ep["completion_time"] = pd.to_numeric(ep["completion_time"], errors="coerce")
+        ep["success"] = ep["success"].astype(bool)
+        return ep.reset_index(drop=True)
+
+    # -- metrics ---------------------------------------------------------------------------
+
+    def metrics(self, sel: Selection, names: list[str] | None = None, prefix: str | None = None) -> pd.DataFrame:
+        """Training metrics of the selected runs (long format), with run columns."""
+        runs = self.runs(sel, need="metrics")
+        ids = tuple(int(i) for i in runs["run_id"])
+        sql = f"SELECT run_id, \"update\", name, value FROM metrics WHERE run_id IN ({','.join('?' * len(ids))})"
+        params: tuple = ids
+        if names:
+            sql += f" AND name IN ({','.join('?' * len(names))})"
+            params += tuple(names)
+        if prefix:
+            sql += " AND name LIKE ?"
+            params += (prefix + "%",)
+        m = self._query(sql, params)
+        return m.merge(runs[["run_id", "task", "method", "variant", "seed", "profile", "total_updates"]], on="run_id")
+
+
+def _available(df: pd.DataFrame) -> str:
+    if df.empty:
+        return "no usable runs"
+    tasks = sorted(df["task"].unique(), key=task_key)
+    groups = sorted({(m, v) for m, v in zip(df["method"], df["variant"])}, key=lambda g: group_key(*g))
+    return f"tasks: {', '.join(tasks)}; methods: {', '.join(m + (f' [{v}]' if v else '') for m, v in groups)}"
+
+
+def extras_column(episodes: pd.DataFrame, key: str) -> pd.Series:
+    """One numeric field of ``episodes.extras_json`` (NaN where absent)."""
+    def get(text: object) -> float:
+        if not isinstance(text, str) or not text:
+            return np.nan
+        try:
+            value = json.loads(text).get(key)
+        except (ValueError, AttributeError):
+            return np.nan
+        return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else np.nan
+
+    col = episodes["extras_json"] if "extras_json" in episodes.columns else pd.Series([None] * len(episodes))
+    return pd.Series([get(t) for t in col], index=episodes.index, dtype=float)
+
+
+def groups_in_order(df: pd.DataFrame) -> list[tuple[str, str]]:
+    """The (method, variant) groups present in ``df``, in the reports' order."""
+    return sorted({(m, v) for m, v in zip(df["method"], df["variant"])}, key=lambda g: group_key(*g))
+
+
+def tasks_in_order(df: pd.DataFrame) -> list[str]:
+    return sorted(df["task"].unique(), key=task_key)
+
+
+def with_labels(df: pd.DataFrame) -> pd.DataFrame:
+    df = df.copy()
+    df["label"] = [label(m, v) for m, v in zip(df["method"], df["variant"])]
+    return df
+
+
+def describe(episodes: pd.DataFrame, deterministic: bool = True) -> str:
+    """"profile cpu · 5 seeds · 100 episodes/seed · mean action": what a figure is made of."""
+    if episodes.empty:
+        return ""
+    seeds = episodes.groupby(GROUP)["seed"].nunique()
+    per_seed = episodes.groupby(GROUP + ["seed"]).size()
+    profile = ", ".join(sorted(episodes["profile"].unique()))
+    s = f"{seeds.min()}" if seeds.min() == seeds.max() else f"{seeds.min()}-{seeds.max()}"
+    e = f"{per_seed.min()}" if per_seed.min() == per_seed.max() else f"{per_seed.min()}-{per_seed.max()}"
+    mode = "mean action" if deterministic else "sampled actions"
+    return f"profile {profile} · {s} seed{'s' if seeds.max() > 1 else ''} · {e} episodes/seed · {mode}"

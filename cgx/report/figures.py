@@ -1,0 +1,342 @@
+"""The figures, drawn from the aggregated data frames the reports compute (no store access here).
+
+Every function takes exactly the frame that is also written as the report's CSV, so the CSV holds
+the plotted numbers and nothing else. Figures are built on ``matplotlib.figure.Figure`` with the
+Agg canvas: no pyplot state, no display needed.
+"""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from typing import Iterator, Sequence
+
+import numpy as np
+import pandas as pd
+
+from cgx.report.names import (OUTCOME_COLOURS, label, method_colour, outcome_name, task_name)
+
+# A compact, print-oriented style: 8-9 pt text at the final size, light grid, no top/right spines.
+STYLE = {
+    "font.size": 8,
+    "axes.titlesize": 9,
+    "axes.labelsize": 8,
+    "xtick.labelsize": 7,
+    "ytick.labelsize": 7,
+    "legend.fontsize": 7,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "axes.grid": True,
+    "axes.grid.axis": "y",
+    "grid.color": "#DDDDDD",
+    "grid.linewidth": 0.6,
+    "axes.axisbelow": True,
+    "pdf.fonttype": 42,  # TrueType in PDFs: editable text, accepted by publishers
+    "savefig.dpi": 200,
+    "savefig.bbox": "tight",
+    "savefig.pad_inches": 0.03,
+}
+
+
+@contextmanager
+def style() -> Iterator[None]:
+    import matplotlib
+
+    with matplotlib.rc_context(STYLE):
+        yield
+
+
+def styled(fn):
+    """Build the figure under :data:`STYLE` (rc settings are read when artists are created)."""
+    import functools
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with style():
+            return fn(*args, **kwargs)
+
+    return wrapper
+
+
+def _heading(ax, title: str, subtitle: str) -> None:
+    """Bold panel title with a small grey line under it (profile, seeds, episodes)."""
+    ax.set_title(title, loc="left", fontweight="bold", pad=11 if subtitle else 4)
+    if subtitle:
+        ax.annotate(subtitle, (0, 1), xycoords="axes fraction", xytext=(0, 3), textcoords="offset points",
+                    fontsize=6, color="#555555", va="bottom", ha="left")
+
+
+def new_figure(width: float, height: float):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height))
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _percent_axis(ax, axis: str = "y") -> None:
+    from matplotlib.ticker import PercentFormatter
+
+    (ax.yaxis if axis == "y" else ax.xaxis).set_major_formatter(PercentFormatter(xmax=1.0, decimals=0))
+
+
+def _std(v: float) -> float:
+    return 0.0 if not np.isfinite(v) else float(v)
+
+
+# ---------------------------------------------------------------------------------------------
+# fig5: outcome rates per method, one panel per task
+# ---------------------------------------------------------------------------------------------
+
+
+@styled
+def fig5(rates: pd.DataFrame, outcomes: Sequence[str], subtitles: dict[str, str]):
+    """Grouped bars: for each method the mean rate of each outcome over seeds, with the seed std.
+
+    ``rates``: long frame with task, label, outcome, mean, std (one row per bar), rows already in
+    display order. ``subtitles``: task -> "profile … · N seeds · M episodes/seed".
+    """
+    tasks = list(dict.fromkeys(rates["task"]))
+    n_labels = [rates[rates["task"] == t]["label"].nunique() for t in tasks]
+    per_group = 0.09 * len(outcomes) + 0.1
+    width = min(7.2, max(3.4, 0.7 + sum(per_group * n + 0.35 for n in n_labels)))  # <= a two-column page
+    rotate = max(n_labels) > 3
+    fig = new_figure(width, 2.5 if rotate else 2.2)
+    axes = fig.subplots(1, len(tasks), sharey=True, squeeze=False, gridspec_kw={"width_ratios": n_labels})[0]
+    bar_w = 0.84 / len(outcomes)
+    for i, (ax, task) in enumerate(zip(axes, tasks)):
+        d = rates[rates["task"] == task]
+        labels = list(dict.fromkeys(d["label"]))
+        x = np.arange(len(labels))
+        for j, outcome in enumerate(outcomes):
+            row = d[d["outcome"] == outcome].set_index("label").reindex(labels)
+            off = (j - (len(outcomes) - 1) / 2) * bar_w
+            ax.bar(x + off, row["mean"], bar_w * 0.9, color=OUTCOME_COLOURS.get(outcome, "#999999"),
+                   label=outcome_name(outcome), yerr=[_std(s) for s in row["std"]],
+                   error_kw={"elinewidth": 0.6, "capsize": 1.2, "capthick": 0.6, "ecolor": "#333333"})
+        ax.set_xticks(x, labels, rotation=30 if rotate else 0, ha="right" if rotate else "center",
+                      rotation_mode="anchor")
+        ax.tick_params(axis="x", length=0)
+        ax.set_ylim(0, 1.04)
+        ax.set_yticks(np.linspace(0, 1, 6))
+        ax.set_xlim(-0.5, len(labels) - 0.5)
+        _percent_axis(ax)
+        letter = f"({chr(ord('a') + i)}) " if len(tasks) > 1 else ""
+        _heading(ax, f"{letter}{task_name(task)}", subtitles.get(task, ""))
+        if i == 0:
+            ax.set_ylabel("episodes (mean ± std over seeds)")
+    handles, names = axes[0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="lower center", ncol=len(outcomes), frameon=False,
+               bbox_to_anchor=(0.5, 0.99), handlelength=1.2, columnspacing=1.2)
+    fig.tight_layout(w_pad=0.8)
+    return fig
+
+
+# ---------------------------------------------------------------------------------------------
+# Training curves
+# ---------------------------------------------------------------------------------------------
+
+CURVE_TITLES = {
+    "success_rate": "success rate",
+    "reward/task": "task return",
+    "reward/exploration": "exploration return",
+    "reward/regularisation": "regularisation return",
+}
+
+
+@styled
+def curves(data: pd.DataFrame, metrics: Sequence[str], x_label: str, subtitles: dict[str, str]):
+    """Rows: tasks; columns: metrics; one line per method (mean over seeds) with a ±std band."""
+    tasks = list(dict.fromkeys(data["task"]))
+    fig = new_figure(1.9 * len(metrics) + 0.4, 1.75 * len(tasks) + 0.6)
+    axes = fig.subplots(len(tasks), len(metrics), squeeze=False)
+    labels = list(dict.fromkeys(data["label"]))
+    colours = {}
+    for k, (lab, m, v) in enumerate(dict.fromkeys(zip(data["label"], data["method"], data["variant"]))):
+        colours[lab] = method_colour(m, v, k)
+    for r, task in enumerate(tasks):
+        for c, metric in enumerate(metrics):
+            ax = axes[r][c]
+            ax.grid(True, axis="both")
+            d = data[(data["task"] == task) & (data["metric"] == metric)]
+            for lab in labels:
+                s = d[d["label"] == lab].sort_values("x")
+                if s.empty:
+                    continue
+                sd = s["std"].fillna(0.0).to_numpy()
+                ax.plot(s["x"], s["mean"], color=colours[lab], lw=1.1, label=lab)
+                ax.fill_between(s["x"], s["mean"] - sd, s["mean"] + sd, color=colours[lab], alpha=0.18, lw=0)
+            if metric == "success_rate":
+                ax.set_ylim(-0.02, 1.02)
+                _percent_axis(ax)
+            ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4), useMathText=True)
+            if r == 0:
+                ax.set_title(CURVE_TITLES.get(metric, metric))
+            if r == len(tasks) - 1:
+                ax.set_xlabel(x_label)
+            if c == 0:
+                ax.set_ylabel(task_name(task), fontweight="bold")
+    handles, names = [], []
+    for ax in axes.ravel():
+        for h, n in zip(*ax.get_legend_handles_labels()):
+            if n not in names:
+                handles.append(h)
+                names.append(n)
+    fig.legend(handles, names, loc="lower center", ncol=min(len(names), 6), frameon=False, bbox_to_anchor=(0.5, 1.0))
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    subs = list(dict.fromkeys(subtitles.get(t, "") for t in tasks))
+    text = subs[0] if len(subs) == 1 else " | ".join(f"{task_name(t)}: {subtitles.get(t, '')}" for t in tasks)
+    fig.text(0.01, 0.995, text, fontsize=6, color="#555555", va="top", ha="left")
+    return fig
+
+
+# ---------------------------------------------------------------------------------------------
+# Weight schedules
+# ---------------------------------------------------------------------------------------------
+
+GROUP_COLOURS = {"task": "#009E73", "exploration": "#E69F00", "regularisation": "#0072B2"}
+
+
+@styled
+def schedule(data: pd.DataFrame, subtitle: str):
+    """One panel per method: the three group weights against the update."""
+    labels = list(dict.fromkeys(data["label"]))
+    cols = min(len(labels), 5)
+    rows = int(np.ceil(len(labels) / cols))
+    fig = new_figure(1.55 * cols + 0.4, 1.6 * rows + 0.5)
+    axes = fig.subplots(rows, cols, sharex=True, sharey=True, squeeze=False).ravel()
+    for ax, lab in zip(axes, labels):
+        ax.grid(True, axis="both")
+        d = data[data["label"] == lab]
+        for group in dict.fromkeys(d["group"]):
+            s = d[d["group"] == group].sort_values("update")
+            ax.plot(s["update"], s["weight"], color=GROUP_COLOURS.get(group, "#555555"), lw=1.2, label=group,
+                    drawstyle="steps-post" if len(s) < 50 else "default")
+        ax.set_title(lab)
+        ax.set_ylim(-0.02, 1.0)
+    for ax in axes[len(labels):]:
+        ax.set_visible(False)
+    for ax in axes[(rows - 1) * cols:]:
+        ax.set_xlabel("update")
+    for r in range(rows):
+        axes[r * cols].set_ylabel("group weight")
+    fig.suptitle(subtitle, fontsize=6, color="#555555", x=0.01, ha="left", y=0.995)
+    handles, names = axes[0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="lower center", ncol=3, frameon=False, bbox_to_anchor=(0.5, 1.02))
+    fig.tight_layout()
+    return fig
+
+
+# ---------------------------------------------------------------------------------------------
+# Dishwasher: time near the joint limits
+# ---------------------------------------------------------------------------------------------
+
+
+@styled
+def dishwasher(data: pd.DataFrame, subtitle: str):
+    """Bars: mean fraction of steps with an arm joint within 10 % of its limit, ± seed std,
+    annotated with the relative change against PPO."""
+    fig = new_figure(max(3.4, 0.6 * len(data) + 1.0), 2.4)
+    ax = fig.subplots()
+    x = np.arange(len(data))
+    colours = [method_colour(m, v, k) for k, (m, v) in enumerate(zip(data["method"], data["variant"]))]
+    ax.bar(x, data["mean"], 0.65, color=colours, yerr=[_std(s) for s in data["std"]],
+           error_kw={"elinewidth": 0.7, "capsize": 2, "ecolor": "#333333"})
+    top = float(np.nanmax(data["mean"] + data["std"].fillna(0))) if len(data) else 1.0
+    for xi, (m, s, rel, meth, var) in enumerate(zip(data["mean"], data["std"].fillna(0), data["rel_change_vs_ppo"],
+                                                    data["method"], data["variant"])):
+        if np.isfinite(rel) and (meth, var) != ("ppo", ""):
+            ax.text(xi, m + s + 0.02 * top, f"{rel:+.0%}", ha="center", va="bottom", fontsize=7)
+    ax.set_xticks(x, data["label"], rotation=25 if len(data) > 4 else 0, ha="right" if len(data) > 4 else "center")
+    ax.set_ylim(0, top * 1.18 if top > 0 else 1)
+    _percent_axis(ax)
+    ax.set_ylabel("steps with a joint\nwithin 10 % of its limit")
+    ax.set_title("Dishwasher opening", loc="left", fontweight="bold", pad=10)
+    ax.text(0.0, 1.0, subtitle + " · labels: change vs PPO", transform=ax.transAxes, fontsize=6, color="#555555",
+            va="bottom")
+    fig.tight_layout()
+    return fig
+
+
+# ---------------------------------------------------------------------------------------------
+# Statistics: IQM and probability of improvement with CIs
+# ---------------------------------------------------------------------------------------------
+
+
+@styled
+def stats(iqm_rows: pd.DataFrame, poi_rows: pd.DataFrame, subtitle: str):
+    """Left: IQM of success with 95 % CIs per method. Right: P(MC+WS > baseline) with 95 % CIs."""
+    n = max(len(iqm_rows), len(poi_rows), 1)
+    panels = 2 if len(poi_rows) else 1
+    fig = new_figure(3.0 * panels + 0.6, 0.28 * n + 1.1)
+    axes = fig.subplots(1, panels, squeeze=False)[0]
+    ax = axes[0]
+    y = np.arange(len(iqm_rows))[::-1]
+    colours = [method_colour(m, v, k) for k, (m, v) in enumerate(zip(iqm_rows["method"], iqm_rows["variant"]))]
+    for yi, (_, r), c in zip(y, iqm_rows.iterrows(), colours):
+        ax.plot([r["ci_low"], r["ci_high"]], [yi, yi], color=c, lw=5, alpha=0.45, solid_capstyle="butt")
+        ax.plot([r["estimate"]], [yi], "|", color=c, ms=10, mew=2)
+    ax.set_yticks(y, iqm_rows["label"])
+    ax.set_xlim(-0.02, 1.02)
+    _percent_axis(ax, "x")
+    ax.grid(True, axis="x")
+    ax.grid(False, axis="y")
+    ax.set_xlabel("IQM of success rate (95 % CI)")
+    ax.set_title(subtitle, fontsize=6, color="#555555", loc="left")
+    if panels == 2:
+        ax = axes[1]
+        y = np.arange(len(poi_rows))[::-1]
+        for yi, (_, r) in zip(y, poi_rows.iterrows()):
+            ax.plot([r["ci_low"], r["ci_high"]], [yi, yi], color="#0072B2", lw=5, alpha=0.45, solid_capstyle="butt")
+            ax.plot([r["estimate"]], [yi], "|", color="#0072B2", ms=10, mew=2)
+        ax.axvline(0.5, color="#888888", lw=0.8, ls="--")
+        ax.set_yticks(y, [f"{a} > {b}" for a, b in zip(poi_rows["label"], poi_rows["other"])])
+        ax.set_xlim(-0.02, 1.02)
+        ax.grid(True, axis="x")
+        ax.grid(False, axis="y")
+        ax.set_xlabel("probability of improvement (95 % CI)")
+    fig.tight_layout()
+    return fig
+
+
+# ---------------------------------------------------------------------------------------------
+# Tables rendered as figures (the table report also writes CSV, Markdown and LaTeX)
+# ---------------------------------------------------------------------------------------------
+
+
+@styled
+def table(header: list[str], rows: list[list[str]], title: str, group_col: int | None = 0):
+    """A booktabs-looking table (rules above and below the header and at the end only)."""
+    shown = [list(r) for r in rows]
+    if group_col is not None:
+        for i in range(len(shown) - 1, 0, -1):
+            if rows[i][group_col] == rows[i - 1][group_col]:
+                shown[i][group_col] = ""
+    fig = new_figure(min(0.6 + 0.85 * len(header), 9.0), 0.2 * (len(rows) + 1) + 0.4)
+    ax = fig.subplots()
+    ax.axis("off")
+    t = ax.table(cellText=shown, colLabels=header, loc="center", cellLoc="right", colLoc="right")
+    t.auto_set_font_size(False)
+    t.set_fontsize(7)
+    t.auto_set_column_width(list(range(len(header))))
+    for (r, c), cell in t.get_celld().items():
+        cell.set_height(1.0 / (len(rows) + 2))
+        if c < 2:
+            cell.get_text().set_horizontalalignment("left")
+            cell.PAD = 0.05
+        if r == 0:
+            cell.set_text_props(fontweight="bold")
+            cell.visible_edges = "TB"
+        elif r == len(rows):
+            cell.visible_edges = "B"
+        elif group_col is not None and r < len(rows) and rows[r][group_col] != rows[r - 1][group_col]:
+            cell.visible_edges = "B"
+        else:
+            cell.visible_edges = ""
+        cell.set_linewidth(0.6)
+    ax.set_title(title, fontsize=6, color="#555555", loc="left")
+    fig.tight_layout()
+    return fig
+
+
+__all__ = ["style", "new_figure", "fig5", "curves", "schedule", "dishwasher", "stats", "table", "label"]

@@ -1,0 +1,351 @@
+"""The reports: store -> statistics -> (CSV frame, figure, text tables). One function a report.
+
+Each ``build_*`` returns a :class:`Report` whose ``data`` frame is exactly what its figure plots
+(written as the CSV); :func:`write` saves it. Building never writes, and writing goes through
+temporary files renamed into place, so a failing report leaves no half-written output.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from cgx.errors import CgxError
+from cgx.report import figures, stats, tables
+from cgx.report.data import GROUP, Selection, Store, describe, extras_column, groups_in_order, tasks_in_order
+from cgx.report.names import FAILURES, PROPOSED, label, outcome_name, task_name
+from cgx.sim.tasks import OUTCOMES
+
+# fig5's outcome order (the paper's figure): success, then the failure modes it discusses;
+# collision (cgx's addition) only where it occurred.
+FIG5_OUTCOMES = ("success", "missed_contact", "tipover", "timeout")
+CURVE_METRICS = ("success_rate", "reward/task", "reward/exploration", "reward/regularisation")
+WEIGHT_GROUPS = ("task", "exploration", "regularisation")
+REPORTS = ("fig5", "table", "curves", "schedule", "goals", "dishwasher", "stats")
+
+
+@dataclass
+class Report:
+    name: str
+    data: pd.DataFrame
+    figure: Any = None
+    texts: dict[str, str] = field(default_factory=dict)  # extension -> content
+    notes: list[str] = field(default_factory=list)
+
+
+def write(report: Report, out: str | Path) -> list[Path]:
+    """Write ``<out>/<name>.csv``, ``.png``, ``.pdf`` and any text tables; returns the paths."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    staged: list[tuple[Path, Path]] = []
+    try:
+        def stage(ext: str) -> Path:
+            final = out / f"{report.name}.{ext}"
+            tmp = out / f".{report.name}.{ext}.tmp"
+            staged.append((tmp, final))
+            return tmp
+
+        report.data.to_csv(stage("csv"), index=False)
+        if report.figure is not None:
+            with figures.style():
+                report.figure.savefig(stage("png"), format="png")
+                report.figure.savefig(stage("pdf"), format="pdf")
+        for ext, text in report.texts.items():
+            stage(ext).write_text(text)
+        for tmp, final in staged:
+            os.replace(tmp, final)
+    finally:
+        for tmp, _ in staged:
+            tmp.unlink(missing_ok=True)
+    return [final for _, final in staged]
+
+
+def _missing_tasks(sel: Selection, present: list[str]) -> list[str]:
+    return [f"no runs for task {t!r} in the store; its panel is left out" for t in sel.tasks if t not in present]
+
+
+def _ordered(df: pd.DataFrame) -> pd.DataFrame:
+    """Rows sorted by task, then the reports' method order; adds the ``label`` column."""
+    from cgx.report.names import group_key, task_key
+
+    df = df.copy()
+    df["label"] = [label(m, v) for m, v in zip(df["method"], df["variant"])]
+    key = [(task_key(t), group_key(m, v)) for t, m, v in zip(df["task"], df["method"], df["variant"])]
+    df["_k"] = key
+    return df.sort_values("_k", kind="stable").drop(columns="_k").reset_index(drop=True)
+
+
+def _subtitles(ep: pd.DataFrame, sel: Selection) -> dict[str, str]:
+    return {t: describe(ep[ep["task"] == t], sel.deterministic) for t in ep["task"].unique()}
+
+
+# ---------------------------------------------------------------------------------------------
+# fig5
+# ---------------------------------------------------------------------------------------------
+
+
+def build_fig5(store: Store, sel: Selection) -> Report:
+    if not sel.tasks:  # the dishwasher has its own report; fig5 is about moving objects
+        tasks = sorted(t for t in store.runs(Selection(**{**sel.__dict__}), need="episodes")["task"].unique()
+                       if t != DISHWASHER_TASK)
+        if tasks:
+            sel = Selection(**{**sel.__dict__, "tasks": tuple(tasks)})
+    ep = store.episodes(sel)
+    per_seed = stats.seed_rates(ep)
+    extra = [c for c in per_seed.columns if c not in OUTCOMES and c not in GROUP + ["seed", "episodes", "completion_time"]]
+    outcomes = list(FIG5_OUTCOMES)
+    if per_seed["collision"].sum() > 0:
+        outcomes.append("collision")
+    outcomes += [c for c in extra if per_seed[c].sum() > 0]
+    agg = stats.over_seeds(per_seed, outcomes + ["episodes"])
+    rows = []
+    for _, r in agg.iterrows():
+        for o in outcomes:
+            rows.append({"task": r["task"], "method": r["method"], "variant": r["variant"], "outcome": o,
+                         "mean": r[f"{o}_mean"], "std": r[f"{o}_std"], "n_seeds": int(r["n_seeds"]),
+                         "episodes_per_seed": r["episodes_mean"]})
+    data = _ordered(pd.DataFrame(rows))
+    data["profile"] = ep["profile"].iloc[0]
+    data = data[["task", "method", "variant", "label", "outcome", "mean", "std", "n_seeds", "episodes_per_seed", "profile"]]
+    fig = figures.fig5(data, outcomes, _subtitles(ep, sel))
+    notes = _missing_tasks(sel, list(ep["task"].unique()))
+    return Report("fig5", data, fig, notes=notes)
+
+
+# ---------------------------------------------------------------------------------------------
+# table
+# ---------------------------------------------------------------------------------------------
+
+
+def build_table(store: Store, sel: Selection) -> Report:
+    ep = store.episodes(sel)
+    per_seed = stats.seed_rates(ep)
+    failures = [f for f in FIG5_OUTCOMES[1:]] + (["collision"] if per_seed["collision"].sum() > 0 else [])
+    extra = [c for c in per_seed.columns if c not in OUTCOMES and c not in GROUP + ["seed", "episodes", "completion_time"]]
+    failures += [c for c in extra if per_seed[c].sum() > 0]
+    cols = ["success"] + failures + ["completion_time", "episodes"]
+    agg = _ordered(stats.over_seeds(per_seed, cols))
+    keep = ["task", "method", "variant", "label", "n_seeds"]
+    data = agg[keep].copy()
+    data["episodes_per_seed"] = agg["episodes_mean"]
+    for c in cols[:-1]:
+        data[f"{c}_mean"] = agg[f"{c}_mean"]
+        data[f"{c}_std"] = agg[f"{c}_std"]
+    data["profile"] = ep["profile"].iloc[0]
+
+    header = ["Task", "Method", "Seeds", "Success (%)"] + [f"{outcome_name(f)} (%)" for f in failures] + ["Completion time (s)"]
+    rows = []
+    for _, r in data.iterrows():
+        rows.append([task_name(r["task"]), r["label"], str(int(r["n_seeds"]))]
+                    + [tables.pm(r[f"{c}_mean"], r[f"{c}_std"], 100.0) for c in ["success"] + failures]
+                    + [tables.pm(r["completion_time_mean"], r["completion_time_std"], 1.0)])
+    align = ["l", "l"] + ["r"] * (len(header) - 2)
+    info = describe(ep, sel.deterministic)
+    caption = f"Outcomes, mean {tables.PM} std over seeds; completion time over successful episodes ({info})."
+    md = f"{caption}\n\n" + tables.markdown(header, rows, align)
+    tex = tables.latex(header, rows, align, group_col=0, caption=caption)
+    fig = figures.table(header, rows, caption)
+    return Report("table", data, fig, texts={"md": md, "tex": tex}, notes=_missing_tasks(sel, list(ep["task"].unique())))
+
+
+# ---------------------------------------------------------------------------------------------
+# curves
+# ---------------------------------------------------------------------------------------------
+
+
+def build_curves(store: Store, sel: Selection) -> Report:
+    m = store.metrics(sel, names=list(CURVE_METRICS) + ["samples"])
+    metrics = [k for k in CURVE_METRICS if (m["name"] == k).any()]
+    if not metrics:
+        raise CgxError(f"{store.path}: the selected runs logged none of {', '.join(CURVE_METRICS)}")
+    wide = m.pivot_table(index=["run_id", "update"], columns="name", values="value", aggfunc="last").reset_index()
+    wide = wide.merge(m.drop_duplicates("run_id")[["run_id"] + GROUP + ["seed", "profile"]], on="run_id")
+    use_samples = "samples" in wide.columns and wide["samples"].notna().any()
+    x_col = "samples" if use_samples else "update"
+    rows = []
+    for keys, g in wide.groupby(GROUP + ["update"], sort=False):
+        x = float(g[x_col].mean())
+        for k in metrics:
+            v = g[k].dropna()
+            if v.empty:
+                continue
+            rows.append(dict(zip(GROUP + ["update"], keys), metric=k, x=x, mean=float(v.mean()),
+                             std=float(v.std(ddof=1)) if len(v) > 1 else np.nan, n_seeds=int(len(v))))
+    data = _ordered(pd.DataFrame(rows))
+    data = data.sort_values(["metric", "update"], kind="stable").pipe(_ordered)
+    data["x_is"] = x_col
+    data["profile"] = wide["profile"].iloc[0]
+    data = data[["task", "method", "variant", "label", "metric", "update", "x", "x_is", "mean", "std", "n_seeds", "profile"]]
+    seeds = wide.groupby(GROUP)["seed"].nunique()
+    subs = {}
+    for t in wide["task"].unique():
+        s = seeds.loc[t] if t in seeds.index.get_level_values(0) else seeds
+        n = f"{s.min()}" if s.min() == s.max() else f"{s.min()}-{s.max()}"
+        subs[t] = f"profile {wide['profile'].iloc[0]} · {n} seed{'s' if s.max() > 1 else ''} · mean ± std over seeds"
+    fig = figures.curves(data, metrics, "samples" if use_samples else "update", subs)
+    notes = _missing_tasks(sel, list(wide["task"].unique()))
+    if not use_samples:
+        notes.append("no 'samples' metric in the store: curves are against the update index")
+    return Report("curves", data, fig, notes=notes)
+
+
+# ---------------------------------------------------------------------------------------------
+# schedule
+# ---------------------------------------------------------------------------------------------
+
+
+def _group_weights_fn():
+    try:
+        from cgx.rl.methods import group_weights
+    except ImportError:
+        return None
+    return group_weights
+
+
+def build_schedule(store: Store | None, sel: Selection, methods: list[str], total_updates: int | None) -> Report:
+    """From the stored ``weight/*`` metrics (what ran) where present, else from the presets.
+
+    ``methods`` and ``total_updates`` are used only for the preset fallback.
+    """
+    notes: list[str] = []
+    data = None
+    if store is not None:
+        try:
+            m = store.metrics(sel, prefix="weight/")
+        except CgxError:
+            m = None
+        if m is not None and not m.empty:
+            m = m.copy()
+            m["group"] = m["name"].str.slice(len("weight/"))
+            g = m.groupby(["method", "variant", "group", "update"], sort=False)["value"]
+            data = g.mean().rename("weight").reset_index()
+            data["n_runs"] = g.size().to_numpy()
+            data["spread"] = g.agg(lambda v: float(v.max() - v.min())).to_numpy()
+            if (data["spread"] > 1e-9).any():
+                notes.append("weights differ between runs of one method (e.g. between tasks); the mean is plotted")
+            data["source"] = "metrics"
+            subtitle = f"logged weights (weight/* metrics) · profile {m['profile'].iloc[0]} · {m['run_id'].nunique()} runs"
+    if data is None:
+        fn = _group_weights_fn()
+        if fn is None:
+            raise CgxError("no weight/* metrics in the store and cgx.rl.methods.group_weights is not available: "
+                           "nothing to plot the schedule from")
+        if not total_updates or total_updates < 1:
+            raise CgxError("schedule from the presets needs the run length: pass --updates N")
+        rows = []
+        updates = np.unique(np.linspace(0, total_updates, min(total_updates, 400) + 1).astype(int))
+        for method in methods:
+            for u in updates:
+                w = fn(method, int(u), int(total_updates))
+                for grp, v in zip(WEIGHT_GROUPS, w):
+                    rows.append({"method": method, "variant": "", "group": grp, "update": int(u), "weight": float(v)})
+        data = pd.DataFrame(rows)
+        data["n_runs"] = 0
+        data["source"] = "cgx.rl.methods.group_weights"
+        subtitle = f"method presets (cgx.rl.methods.group_weights) · {total_updates} updates"
+        where = "no store" if store is None else "no weight/* metrics for the selected runs in the store"
+        notes.append(f"{where}: weights computed from the method presets for {total_updates} updates")
+    from cgx.report.names import group_key
+
+    data["label"] = [label(m, v) for m, v in zip(data["method"], data["variant"])]
+    data["_k"] = [(group_key(m, v), WEIGHT_GROUPS.index(g) if g in WEIGHT_GROUPS else 9, u)
+                  for m, v, g, u in zip(data["method"], data["variant"], data["group"], data["update"])]
+    data = data.sort_values("_k", kind="stable").drop(columns="_k").reset_index(drop=True)
+    cols = ["method", "variant", "label", "group", "update", "weight", "n_runs", "source"]
+    data = data[cols]
+    fig = figures.schedule(data, subtitle)
+    return Report("schedule", data, fig, notes=notes)
+
+
+# ---------------------------------------------------------------------------------------------
+# dishwasher
+# ---------------------------------------------------------------------------------------------
+
+DISHWASHER_TASK = "dishwasher_open"
+JOINT_LIMIT_KEY = "joint_limit_fraction"
+
+
+def build_dishwasher(store: Store, sel: Selection) -> Report:
+    if not sel.tasks:
+        sel = Selection(**{**sel.__dict__, "tasks": (DISHWASHER_TASK,)})
+    ep = store.episodes(sel)
+    ep = ep.assign(jl=extras_column(ep, JOINT_LIMIT_KEY))
+    if ep["jl"].isna().all():
+        raise CgxError(f"{store.path}: the selected episodes have no {JOINT_LIMIT_KEY!r} in extras_json")
+    per_seed = ep.groupby(GROUP + ["seed"])["jl"].agg(["mean", "count"]).reset_index()
+    per_seed = per_seed.rename(columns={"mean": "jl", "count": "episodes"})
+    agg = stats.over_seeds(per_seed.dropna(subset=["jl"]), ["jl", "episodes"])
+    data = _ordered(agg)
+    data = data.rename(columns={"jl_mean": "mean", "jl_std": "std", "episodes_mean": "episodes_per_seed"})
+    notes = []
+    rel = np.full(len(data), np.nan)
+    for task in data["task"].unique():
+        base = data[(data["task"] == task) & (data["method"] == "ppo") & (data["variant"] == "")]
+        idx = data["task"] == task
+        if base.empty or not base["mean"].iloc[0] > 0:
+            notes.append(f"{task}: no PPO runs with a non-zero fraction, so no relative change")
+            continue
+        rel[idx.to_numpy()] = data.loc[idx, "mean"].to_numpy() / base["mean"].iloc[0] - 1.0
+    data["rel_change_vs_ppo"] = rel
+    data["profile"] = ep["profile"].iloc[0]
+    data = data[["task", "method", "variant", "label", "mean", "std", "n_seeds", "episodes_per_seed",
+                 "rel_change_vs_ppo", "profile"]]
+    if data["task"].nunique() > 1:
+        raise CgxError("the dishwasher report shows one task; pick it with --task")
+    fig = figures.dishwasher(data, describe(ep, sel.deterministic))
+    return Report("dishwasher", data, fig, notes=notes)
+
+
+# ---------------------------------------------------------------------------------------------
+# stats
+# ---------------------------------------------------------------------------------------------
+
+
+def build_stats(store: Store, sel: Selection, reps: int = 50_000, seed: int = 0, level: float = 0.95) -> Report:
+    ep = store.episodes(sel)
+    per_seed = stats.seed_rates(ep)
+    groups = groups_in_order(per_seed)
+    tasks_by_group = {g: set(per_seed[(per_seed["method"] == g[0]) & (per_seed["variant"] == g[1])]["task"]) for g in groups}
+    common = [t for t in tasks_in_order(per_seed) if all(t in ts for ts in tasks_by_group.values())]
+    notes = []
+    if not common:
+        raise CgxError("no task has runs of every selected method; narrow the selection with --method / --task")
+    dropped = [t for t in tasks_in_order(per_seed) if t not in common]
+    if dropped:
+        notes.append(f"tasks without runs of every method are left out: {', '.join(dropped)}")
+
+    def strata(g):
+        d = per_seed[(per_seed["method"] == g[0]) & (per_seed["variant"] == g[1])]
+        return [d[d["task"] == t]["success"].to_numpy(float) for t in common]
+
+    rows = []
+    for g in groups:
+        s = strata(g)
+        est, lo, hi = stats.iqm_ci(s, reps=reps, level=level, seed=seed)
+        rows.append({"kind": "iqm", "method": g[0], "variant": g[1], "label": label(*g), "other": "",
+                     "tasks": " ".join(common), "n_runs": int(sum(len(x) for x in s)),
+                     "estimate": est, "ci_low": lo, "ci_high": hi})
+    proposed = (PROPOSED, "")
+    if proposed in groups:
+        for g in groups:
+            if g == proposed:
+                continue
+            est, lo, hi = stats.poi_ci(strata(proposed), strata(g), reps=reps, level=level, seed=seed)
+            rows.append({"kind": "poi", "method": PROPOSED, "variant": "", "label": label(*proposed),
+                         "other": label(*g), "tasks": " ".join(common), "n_runs": int(sum(len(x) for x in strata(g))),
+                         "estimate": est, "ci_low": lo, "ci_high": hi})
+    else:
+        notes.append("no MC+WS runs selected: no probability of improvement")
+    data = pd.DataFrame(rows)
+    data["level"] = level
+    data["reps"] = reps
+    data["profile"] = ep["profile"].iloc[0]
+    info = describe(ep[ep["task"].isin(common)], sel.deterministic)
+    fig = figures.stats(data[data["kind"] == "iqm"], data[data["kind"] == "poi"],
+                        f"{', '.join(task_name(t) for t in common)} · {info} · stratified bootstrap, {reps} reps")
+    return Report("stats", data, fig, notes=notes)

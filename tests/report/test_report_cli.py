@@ -1,0 +1,255 @@
+"""`cgx report ...` end to end on synthetic stores with known rates: CSV numbers, files, messages."""
+
+import json
+import sqlite3
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from cgx.cli import app
+from conftest import DISHWASHER_JL, MAIN, UPDATES, counts, write_sql
+
+runner = CliRunner()
+ORDER = ["PPO", "PPO+WS", "MC", "MC+WS", "MC+WS (no exp.)", "MC+WS [rawmix]"]
+
+
+def report(name, db, out, *args):
+    result = runner.invoke(app, ["report", name, "--db", str(db), "--out", str(out), *args])
+    assert result.exit_code == 0, result.output + result.stderr
+    return result
+
+
+def assert_figure(out, name):
+    from matplotlib.image import imread
+
+    png = imread(out / f"{name}.png")
+    assert png.shape[0] > 100 and png.shape[1] > 100
+    assert png[..., :3].var() > 1e-3  # not blank
+    assert (out / f"{name}.pdf").read_bytes()[:5] == b"%PDF-"
+    assert (out / f"{name}.csv").stat().st_size > 0
+
+
+def test_fig5_numbers_order_and_files(synth_db, tmp_path):
+    out = tmp_path / "rep"
+    report("fig5", synth_db, out)
+    assert_figure(out, "fig5")
+    df = pd.read_csv(out / "fig5.csv", keep_default_na=False, na_values=[""])
+    assert set(df["task"]) == {"box_push", "chair_transport"}  # the dishwasher has its own report
+    box = df[df["task"] == "box_push"]
+    assert list(dict.fromkeys(box["label"])) == ORDER
+    ppo = box[box["label"] == "PPO"].set_index("outcome")
+    assert ppo.loc["success", "mean"] == pytest.approx(0.6)  # seeds 10/20, 12/20, 14/20
+    assert ppo.loc["success", "std"] == pytest.approx(0.1)
+    assert ppo.loc["missed_contact", "mean"] == pytest.approx(0.2) and ppo.loc["missed_contact", "std"] == 0
+    assert ppo.loc["tipover", "mean"] == pytest.approx(0.05) and ppo.loc["tipover", "std"] == pytest.approx(0.05)
+    assert ppo.loc["success", "n_seeds"] == 3 and ppo.loc["success", "episodes_per_seed"] == 20
+    # collision occurred once (box, MC+WS seed 2): the outcome appears, with rate 1/60 for MC+WS
+    mcws = box[box["label"] == "MC+WS"].set_index("outcome")
+    assert mcws.loc["collision", "mean"] == pytest.approx(1 / 60)
+    assert set(df["outcome"]) == {"success", "missed_contact", "tipover", "timeout", "collision"}
+    # each group's rates sum to one
+    assert np.allclose(df.groupby(["task", "label"])["mean"].sum(), 1.0)
+    assert (df["profile"] == "cpu").all()
+
+
+def test_fig5_without_collisions_leaves_it_out(tmp_path):
+    spec = {k: v for k, v in MAIN.items() if k[0] == "chair_transport"}
+    db = write_sql(tmp_path / "r.sqlite", spec, dishwasher=False)
+    report("fig5", db, tmp_path / "o")
+    df = pd.read_csv(tmp_path / "o" / "fig5.csv")
+    assert set(df["outcome"]) == {"success", "missed_contact", "tipover", "timeout"}
+
+
+def test_filters_and_variants(synth_db, tmp_path):
+    out = tmp_path / "o"
+    report("fig5", synth_db, out, "--task", "chair_transport", "--method", "mc+ws", "--method", "ppo",
+           "--variant", "none")
+    df = pd.read_csv(out / "fig5.csv")
+    assert set(df["task"]) == {"chair_transport"} and list(dict.fromkeys(df["label"])) == ["PPO", "MC+WS"]
+    report("fig5", synth_db, out, "--variant", "rawmix")
+    df = pd.read_csv(out / "fig5.csv")
+    assert set(df["label"]) == {"MC+WS [rawmix]"}
+
+
+def test_table_csv_markdown_latex(synth_db, tmp_path):
+    out = tmp_path / "o"
+    report("table", synth_db, out)
+    assert_figure(out, "table")
+    df = pd.read_csv(out / "table.csv", keep_default_na=False, na_values=[""])
+    ppo = df[(df["task"] == "box_push") & (df["label"] == "PPO")].iloc[0]
+    assert ppo["success_mean"] == pytest.approx(0.6) and ppo["success_std"] == pytest.approx(0.1)
+    assert ppo["timeout_mean"] == pytest.approx(0.15)
+    # completion times 5+seed+(k%2) over an even number of successes: seed means 5.5, 6.5, 7.5
+    assert ppo["completion_time_mean"] == pytest.approx(6.5) and ppo["completion_time_std"] == pytest.approx(1.0)
+    noexp = df[(df["task"] == "box_push") & (df["method"] == "mc+ws-noexp")].iloc[0]
+    assert np.isnan(noexp["completion_time_mean"])  # never succeeded
+    md = (out / "table.md").read_text()
+    assert "| Box pushing | PPO | 3 | 60.0 ± 10.0 | 20.0 ± 0.0 | 5.0 ± 5.0 | 15.0 ± 5.0 | 0.0 ± 0.0 | 6.5 ± 1.0 |" in md
+    tex = (out / "table.tex").read_text()
+    assert r"\toprule" in tex and r"\midrule" in tex and r"\bottomrule" in tex
+    assert r"60.0 $\pm$ 10.0" in tex and r"Success (\%)" in tex
+    assert "dishwasher_open" in set(df["task"])
+
+
+def test_curves_mean_and_std_over_seeds(synth_db, tmp_path):
+    out = tmp_path / "o"
+    report("curves", synth_db, out)
+    assert_figure(out, "curves")
+    df = pd.read_csv(out / "curves.csv", keep_default_na=False, na_values=[""])
+    s = df[(df["task"] == "box_push") & (df["label"] == "PPO") & (df["metric"] == "success_rate")].sort_values("update")
+    assert list(s["update"]) == list(range(UPDATES))
+    # 0.05 u + 0.02 seed for seeds 0..2: mean 0.05 u + 0.02, std 0.02; x = samples = (u+1) 128
+    assert np.allclose(s["mean"], 0.05 * s["update"] + 0.02)
+    assert np.allclose(s["std"], 0.02)
+    assert np.allclose(s["x"], (s["update"] + 1) * 128) and (s["x_is"] == "samples").all()
+    assert set(df["metric"]) == {"success_rate", "reward/task", "reward/exploration", "reward/regularisation"}
+
+
+def test_schedule_from_metrics(synth_db, tmp_path):
+    out = tmp_path / "o"
+    report("schedule", synth_db, out)
+    assert_figure(out, "schedule")
+    df = pd.read_csv(out / "schedule.csv", keep_default_na=False)
+    assert (df["source"] == "metrics").all()
+    ex = df[(df["label"] == "MC+WS") & (df["group"] == "exploration")].sort_values("update")
+    assert ex["weight"].iloc[0] == pytest.approx(0.1) and ex["weight"].iloc[-1] == pytest.approx(0.01)
+    assert list(dict.fromkeys(df["label"])) == ORDER
+
+
+def test_schedule_from_presets_matches_group_weights(tmp_path):
+    methods = pytest.importorskip("cgx.rl.methods")
+    out = tmp_path / "o"
+    result = runner.invoke(app, ["report", "schedule", "--presets", "--updates", "100", "--out", str(out),
+                                 "--method", "mc+ws", "--method", "ppo"])
+    assert result.exit_code == 0, result.output + result.stderr
+    df = pd.read_csv(out / "schedule.csv")
+    assert (df["source"] == "cgx.rl.methods.group_weights").all()
+    for (m, u), g in df.groupby(["method", "update"]):
+        assert list(g.sort_values("group", key=lambda c: c.map({"task": 0, "exploration": 1, "regularisation": 2}))[
+            "weight"]) == pytest.approx(methods.group_weights(m, int(u), 100))
+
+
+def test_dishwasher_relative_change(synth_db, tmp_path):
+    out = tmp_path / "o"
+    report("dishwasher", synth_db, out)
+    assert_figure(out, "dishwasher")
+    df = pd.read_csv(out / "dishwasher.csv").set_index("method")
+    assert df.loc["ppo", "mean"] == pytest.approx(0.25)
+    assert df.loc["ppo", "std"] == pytest.approx(np.std(DISHWASHER_JL["ppo"], ddof=1))
+    assert df.loc["mc+ws", "rel_change_vs_ppo"] == pytest.approx(0.10 / 0.25 - 1)  # -60 %
+    assert df.loc["ppo", "rel_change_vs_ppo"] == pytest.approx(0.0)
+
+
+def test_stats_iqm_and_probability_of_improvement(synth_db, tmp_path):
+    out = tmp_path / "o"
+    report("stats", synth_db, out, "--reps", "2000")
+    assert_figure(out, "stats")
+    df = pd.read_csv(out / "stats.csv", keep_default_na=False)
+    iqm = df[df["kind"] == "iqm"].set_index("label")
+    # PPO's per-seed success: box .5 .6 .7, chair .4 .5 .3 -> pooled, cut 1 each end: mean(.4 .5 .5 .6)
+    assert iqm.loc["PPO", "estimate"] == pytest.approx(0.5)
+    assert iqm.loc["PPO", "tasks"] == "box_push chair_transport"  # the dishwasher lacks methods: left out
+    assert (iqm["ci_low"] <= iqm["estimate"]).all() and (iqm["estimate"] <= iqm["ci_high"]).all()
+    poi = df[df["kind"] == "poi"].set_index("other")
+    assert (poi["label"] == "MC+WS").all()
+    for baseline in ["PPO", "PPO+WS", "MC", "MC+WS (no exp.)"]:
+        assert poi.loc[baseline, "estimate"] == 1.0  # every MC+WS seed beats every baseline seed
+    # box: MC+WS .9 .95 .9 vs rawmix .8 .85 .9 -> 8/9 of pairs; chair: all pairs -> mean 17/18
+    assert poi.loc["MC+WS [rawmix]", "estimate"] == pytest.approx(17 / 18)
+
+
+def test_stats_identical_methods_give_one_half(tmp_path):
+    same = [counts(10, 2), counts(14, 1), counts(17)]
+    spec = {("box_push", "mc+ws", ""): same, ("box_push", "mc", ""): same}
+    db = write_sql(tmp_path / "r.sqlite", spec, dishwasher=False, metrics=False)
+    report("stats", db, tmp_path / "o", "--reps", "1000")
+    df = pd.read_csv(tmp_path / "o" / "stats.csv", keep_default_na=False)
+    poi = df[df["kind"] == "poi"].iloc[0]
+    assert poi["other"] == "MC" and poi["estimate"] == 0.5 and poi["ci_low"] < 0.5 < poi["ci_high"]
+
+
+def test_newest_run_per_seed_and_last_checkpoint_count(tmp_path):
+    db = write_sql(tmp_path / "r.sqlite", {("box_push", "ppo", ""): [counts(10), counts(10)]}, dishwasher=False)
+    conn = sqlite3.connect(db)
+    # an earlier checkpoint of run 1 with all successes: ignored by default, chosen by --checkpoint
+    conn.executemany("INSERT INTO episodes VALUES (?,?,?,?,?,?,?,?,?,?,?)",
+                     [(1, 2, i, "success", 1, 3.0, 0.0, 0.0, 1.0, 1, "{}") for i in range(20)])
+    # a re-run of seed 1 under a new config hash (newer id): it replaces the old seed-1 run
+    conn.execute("INSERT INTO runs (task, method, variant, seed, profile, config_json, config_hash, status)"
+                 " VALUES ('box_push','ppo','',1,'cpu','{}','new','finished')")
+    rid = conn.execute("SELECT max(id) FROM runs").fetchone()[0]
+    conn.executemany("INSERT INTO episodes VALUES (?,?,?,?,?,?,?,?,?,?,?)",
+                     [(rid, 10, i, "success" if i < 20 else "timeout", int(i < 20), 3.0 if i < 20 else None,
+                       0.0, 0.0, 1.0, 1, "{}") for i in range(40)])
+    conn.commit()
+    conn.close()
+    out = tmp_path / "o"
+    report("fig5", db, out)
+    s = pd.read_csv(out / "fig5.csv").set_index("outcome").loc["success"]
+    assert s["mean"] == pytest.approx(0.5) and s["n_seeds"] == 2 and s["episodes_per_seed"] == 30  # (0.5, 0.5)
+    report("fig5", db, out, "--checkpoint", "2")
+    s = pd.read_csv(out / "fig5.csv").set_index("outcome").loc["success"]
+    assert s["mean"] == 1.0 and s["n_seeds"] == 1
+
+
+@pytest.mark.parametrize("name", ["fig5", "table", "curves", "stats", "dishwasher", "schedule"])
+def test_missing_store_is_one_line_exit_2(tmp_path, name):
+    result = runner.invoke(app, ["report", name, "--db", str(tmp_path / "none.sqlite"), "--out", str(tmp_path / "o")])
+    assert result.exit_code == 2
+    assert "no results store" in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
+
+
+def test_empty_store_and_unmatched_selection(tmp_path):
+    empty = write_sql(tmp_path / "empty.sqlite", {}, dishwasher=False)
+    result = runner.invoke(app, ["report", "fig5", "--db", str(empty), "--out", str(tmp_path / "o")])
+    assert result.exit_code == 2 and "holds no runs" in result.stderr
+    assert "Traceback" not in result.output + result.stderr
+    db = write_sql(tmp_path / "r.sqlite", {("box_push", "ppo", ""): [counts(10)]}, dishwasher=False, metrics=False)
+    result = runner.invoke(app, ["report", "table", "--db", str(db), "--task", "chair_transport"])
+    assert result.exit_code == 2 and "no runs" in result.stderr and "box_push" in result.stderr
+    result = runner.invoke(app, ["report", "curves", "--db", str(db)])
+    assert result.exit_code == 2 and "training metrics" in result.stderr
+    result = runner.invoke(app, ["report", "dishwasher", "--db", str(db)])
+    assert result.exit_code == 2 and "dishwasher_open" in result.stderr
+    junk = tmp_path / "junk.sqlite"
+    junk.write_text("not a database")
+    result = runner.invoke(app, ["report", "fig5", "--db", str(junk)])
+    assert result.exit_code == 2 and "junk.sqlite" in result.stderr
+
+
+def test_mixed_profiles_ask_for_profile(tmp_path):
+    db = write_sql(tmp_path / "r.sqlite", {("box_push", "ppo", ""): [counts(10)]}, dishwasher=False, metrics=False)
+    conn = sqlite3.connect(db)
+    conn.execute("INSERT INTO runs (task, method, variant, seed, profile, config_json, config_hash, status)"
+                 " VALUES ('box_push','ppo','',0,'smoke','{}','s','finished')")
+    conn.executemany("INSERT INTO episodes VALUES (?,?,?,?,?,?,?,?,?,?,?)",
+                     [(2, 1, i, "timeout", 0, None, 1.0, 0.0, 1.0, 1, "{}") for i in range(4)])
+    conn.commit()
+    conn.close()
+    result = runner.invoke(app, ["report", "fig5", "--db", str(db), "--out", str(tmp_path / "o")])
+    assert result.exit_code == 2 and "--profile" in result.stderr
+    report("fig5", db, tmp_path / "o", "--profile", "smoke")
+    s = pd.read_csv(tmp_path / "o" / "fig5.csv").set_index("outcome")
+    assert s.loc["timeout", "mean"] == 1.0 and (s["profile"] == "smoke").all()
+
+
+def test_report_all(sql_db, tmp_path):
+    out = tmp_path / "o"
+    report("all", sql_db, out)
+    for name in ["fig5", "table", "curves", "stats", "dishwasher", "schedule"]:
+        assert (out / f"{name}.png").exists()
+
+
+def test_write_leaves_nothing_half_written(tmp_path):
+    from cgx.report.reports import Report, write
+
+    class Broken:
+        def savefig(self, *a, **k):
+            raise RuntimeError("disk full")
+
+    with pytest.raises(RuntimeError):
+        write(Report("fig5", pd.DataFrame({"a": [1]}), Broken()), tmp_path)
+    assert list(tmp_path.iterdir()) == []
