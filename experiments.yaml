@@ -95,4 +95,55 @@ paths:
   db: results.sqlite
   reports: reports
 
-ablations: {}
+ablations:
+  # The paper's own questions, each a variant of a method (a run's identity includes its variant:
+  # runs/<task>/<method>/<variant>/seed<k>, and the `variant` column in the store).
+  # `cgx run --ablation NAME`; `cgx run --set KEY=a,b,c` makes ad-hoc variants the same way.
+  # Keys under `method.` go to the learner's train cfg (cgx.rl.methods.build_train_cfg overrides).
+  # Contact-candidate variants use their own asset folder: build it first, e.g.
+  #   cgx --set assets.contacts.count=5 --set assets.out=assets/contacts-5 assets build
+  contacts-5:
+    method: mc+ws
+    description: 5 contact candidates per object (paper - too few, the policy over-tracks them)
+    set: {assets.contacts.count: 5, assets.out: assets/contacts-5}
+  contacts-25:
+    method: mc+ws
+    description: 25 contact candidates per object (the paper's choice; same as mc+ws, for side-by-side)
+    set: {assets.contacts.count: 25}
+  contacts-100:
+    method: mc+ws
+    description: 100 contact candidates per object (paper - exploration degenerates toward uniform sampling)
+    set: {assets.contacts.count: 100, assets.out: assets/contacts-100}
+  candidates-uniform:
+    method: mc+ws
+    description: chairs with candidates by uniform surface sampling instead of the grasp-candidate algorithm
+    tasks: [chair_transport]
+    set: {assets.contacts.source: uniform, assets.out: assets/contacts-uniform}
+  schedule-early:
+    method: mc+ws
+    description: weight schedule window at 10%-40% of the run (paper - 1/3 to 2/3)
+    set:
+      method.algorithm.group_schedules.exploration.start: 0.1
+      method.algorithm.group_schedules.exploration.end: 0.4
+      method.algorithm.group_schedules.regularisation.start: 0.1
+      method.algorithm.group_schedules.regularisation.end: 0.4
+  schedule-late:
+    method: mc+ws
+    description: weight schedule window at 60%-90% of the run
+    set:
+      method.algorithm.group_schedules.exploration.start: 0.6
+      method.algorithm.group_schedules.exploration.end: 0.9
+      method.algorithm.group_schedules.regularisation.start: 0.6
+      method.algorithm.group_schedules.regularisation.end: 0.9
+  schedule-step:
+    method: mc+ws
+    description: the weights switch at once at half the run (a zero-length window)
+    set:
+      method.algorithm.group_schedules.exploration.start: 0.5
+      method.algorithm.group_schedules.exploration.end: 0.5
+      method.algorithm.group_schedules.regularisation.start: 0.5
+      method.algorithm.group_schedules.regularisation.end: 0.5
+  adv-raw:
+    method: mc+ws
+    description: mix the heads' raw advantages (no per-head normalisation; equals single-critic GAE on the weighted reward)
+    set: {method.algorithm.advantage_mix: raw}

@@ -1,0 +1,325 @@
+"""``cgx run``, ``cgx eval``, ``cgx status`` (``cgx ls``) and ``cgx db export``.
+
+Thin: parse, validate everything (nothing is written before the whole selection is valid), call
+the one function that does the work, print with rich.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from cgx.console import console, fail, print_json, user_errors
+
+db_app = typer.Typer(help="The results store (results.sqlite).", no_args_is_help=True)
+
+
+def _base_raw(ctx: typer.Context) -> tuple[dict, str]:
+    """The raw experiments.yaml tree with the global --set overrides, validated; and its file name."""
+    from cgx.config import DEFAULT_CONFIG, apply_overrides, default_config, from_raw, read_yaml
+
+    obj = ctx.find_root().obj or {}
+    path = obj.get("config")
+    overrides = list(obj.get("set", []) or [])
+    if path is None:
+        path = Path(DEFAULT_CONFIG)
+        if not path.exists():
+            src = default_config().source
+            path = None if src == "<defaults>" else Path(src)
+    raw = read_yaml(path) if path is not None else {"profiles": {"cpu": {}}}
+    source = str(path) if path is not None else "<defaults>"
+    if overrides:
+        raw = apply_overrides(raw, overrides)
+    from_raw(raw, source)  # validate now: a bad file or --set fails before anything else
+    return raw, source
+
+
+def _paths(raw: dict, source: str, runs_dir: Optional[Path], db: Optional[Path]) -> tuple[Path, Path]:
+    from cgx.config import from_raw
+
+    cfg = from_raw(raw, source)
+    return Path(runs_dir or cfg.paths.runs), Path(db or cfg.paths.db)
+
+
+def _existing_store(ctx: typer.Context, db: Optional[Path]):
+    from cgx.errors import CgxError
+    from cgx.experiments.store import Store
+
+    if db is None:
+        raw, source = _base_raw(ctx)
+        _, db = _paths(raw, source, None, None)
+    if not Path(db).exists():
+        raise CgxError(f"no results store at {db} (train with `cgx run`, or give --db FILE)")
+    return Store(db)
+
+
+def _clear_run_dir(run_dir: Path) -> None:
+    """--force: remove what a previous run of this folder left (checkpoints, logs, identity)."""
+    for name in ("checkpoints", "tb"):
+        shutil.rmtree(run_dir / name, ignore_errors=True)
+    for name in ("run.json", "config.yaml", "train.log"):
+        (run_dir / name).unlink(missing_ok=True)
+
+
+@user_errors
+def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor, runs_dir, db, force, no_eval,
+         grid, dry_run, slurm_partition, slurm_time_min, slurm_cpus, as_json):
+    from cgx.errors import CgxError
+    from cgx.experiments.executors import EXECUTORS, execute
+    from cgx.experiments.identity import git_info
+    from cgx.experiments.sweep import parse_seeds, plan_runs
+
+    if executor not in EXECUTORS:
+        raise CgxError(f"--executor {executor!r}: must be one of {', '.join(EXECUTORS)}")
+    if jobs < 1:
+        raise CgxError(f"--jobs {jobs}: must be at least 1")
+    raw, source = _base_raw(ctx)
+    runs_root, db_path = _paths(raw, source, runs_dir, db)
+    from cgx.config import from_raw
+
+    base = from_raw(raw, source)
+    seed_values = parse_seeds(seeds, seed_list, base.seeds)
+    specs = plan_runs(raw, source, tasks=task, methods=method, ablations=ablation, seeds=seed_values,
+                      profile=profile, grid=grid, runs_root=runs_root)
+    # A folder may hold only one config: check them all before anything is written.
+    for s in specs:
+        meta = Path(s.run_dir) / "run.json"
+        if meta.exists() and not force:
+            old = json.loads(meta.read_text()).get("config_hash")
+            if old != s.config_hash:
+                raise CgxError(f"{s.run_dir} holds a run with another config (hash {old}, this one "
+                               f"{s.config_hash}); use another --runs-dir, or --force to replace it")
+    if dry_run:
+        rows = [{"key": s.key, "config_hash": s.config_hash, "updates": s.total_updates, "run_dir": s.run_dir,
+                 "overrides": s.variant_overrides()} for s in specs]
+        if as_json:
+            print_json(rows)
+        else:
+            for r in rows:
+                console.print(f"{r['key']}  {r['config_hash']}  {r['updates']} updates  {r['run_dir']}", highlight=False, soft_wrap=True)
+            console.print(f"{len(rows)} runs (dry run: nothing written)")
+        return
+
+    from cgx.experiments.progress import SweepProgress
+    from cgx.experiments.store import Store
+    from cgx.experiments.train import store_config
+
+    commit, dirty = git_info()
+    todo = []
+    skipped = []
+    with Store(db_path) as store:
+        for s in specs:
+            run_id, action = store.register_run(
+                task=s.task, method=s.method, variant=s.variant, seed=s.seed, profile=s.profile,
+                config=store_config(s), config_hash=s.config_hash, total_updates=s.total_updates,
+                run_dir=s.run_dir, force=force)
+            s.run_id, s.git_commit, s.git_dirty = run_id, commit, dirty
+            if action == "skip":
+                skipped.append(s)
+                continue
+            if action == "restart":
+                _clear_run_dir(Path(s.run_dir))
+            todo.append(s)
+    for s in skipped:
+        console.print(f"{s.key}: finished before (config {s.config_hash}), skipped; --force re-runs it",
+                      highlight=False, soft_wrap=True)
+    results = []
+    if todo:
+        info = [{"run_id": s.run_id, "key": s.key, "total_updates": s.total_updates} for s in todo]
+        slurm = {"partition": slurm_partition, "timeout_min": slurm_time_min, "cpus_per_task": slurm_cpus}
+        with SweepProgress(db_path, info) as prog:
+            results = execute(todo, db_path, executor=executor, jobs=jobs, no_eval=no_eval,
+                              folder=runs_root / ".submitit", slurm=slurm, poll=prog.poll)
+    failed = [r for r in results if r["status"] not in ("finished",)]
+    summary = {"db": str(db_path), "runs": len(specs), "trained": len(results) - len(failed),
+               "skipped": len(skipped), "failed": len(failed),
+               "results": [{k: v for k, v in r.items() if k != "eval"} | (
+                   {"eval_success_rate": r["eval"]["success_rate"]} if "eval" in r else {}) for r in results]}
+    if as_json:
+        print_json(summary)
+    else:
+        console.print(f"{summary['trained']} trained, {summary['skipped']} skipped, {summary['failed']} failed "
+                      f"-> {db_path}", highlight=False, soft_wrap=True)
+        for r in failed:
+            console.print(f"[red]{r['key']}[/]: {r['status']}: {r['error']}", highlight=False, soft_wrap=True)
+    if failed:
+        raise typer.Exit(1)
+
+
+@user_errors
+def _eval(ctx, run_ids, task, method, variant, seed, checkpoint, episodes, stochastic, num_envs, db, as_json):
+    from cgx.errors import CgxError
+    from cgx.experiments.evaluate import evaluate_run
+
+    with _existing_store(ctx, db) as store:
+        runs = store.select_runs(ids=run_ids or None, task=task or None, method=method or None,
+                                 variant=variant or None, seed=seed or None)
+        if not runs:
+            raise CgxError("no runs in the store match the selection (see `cgx status`)")
+        from rich.progress import track
+
+        out = []
+        for run in track(runs, description="evaluating", console=console, disable=as_json):
+            res = evaluate_run(store, run, checkpoint=checkpoint, episodes=episodes,
+                               deterministic=(False if stochastic else None), num_envs=num_envs)
+            key = "/".join(x for x in (run["task"], run["method"], run["variant"], f"seed{run['seed']}") if x)
+            out.append({"key": key} | res)
+            if not as_json:
+                console.print(f"{key}: checkpoint {res['checkpoint']}, {res['episodes']} episodes "
+                              f"({'mean action' if res['deterministic'] else 'sampled'}), "
+                              f"success {res['success_rate']:.0%}", highlight=False, soft_wrap=True)
+    if as_json:
+        print_json(out)
+
+
+def status_rows(store) -> list[dict]:
+    """One dict per run for ``cgx status``: progress, throughput, training and evaluation success."""
+    from cgx.experiments.train import is_locked
+
+    df = store.runs_df()
+    ev = {}
+    for run_id, n, succ in store.db.execute(
+            """SELECT run_id, COUNT(*), AVG(success) FROM episodes e WHERE deterministic = 1 AND checkpoint =
+               (SELECT MAX(checkpoint) FROM episodes e2 WHERE e2.run_id = e.run_id AND e2.deterministic = 1)
+               GROUP BY run_id""").fetchall():
+        ev[run_id] = (n, succ)
+    rows = []
+    for r in df.to_dict("records"):
+        live = bool(r["run_dir"]) and r["status"] == "running" and is_locked(r["run_dir"])
+        shown = "interrupted" if r["status"] == "running" and not live else r["status"]
+        n, succ = ev.get(r["id"], (0, None))
+        rows.append({"id": r["id"], "task": r["task"], "method": r["method"], "variant": r["variant"],
+                     "seed": r["seed"], "profile": r["profile"], "status": r["status"], "shown_status": shown,
+                     "updates": r["updates"], "total_updates": r["total_updates"],
+                     "samples_per_s": r["samples_per_s"], "train_success": r["train_success"],
+                     "eval_episodes": n, "eval_success": succ, "config_hash": r["config_hash"],
+                     "run_dir": r["run_dir"], "error": r["error"]})
+    return rows
+
+
+@user_errors
+def _status(ctx, db, task, method, status, as_json):
+    import math
+
+    from rich.table import Table
+
+    with _existing_store(ctx, db) as store:
+        rows = status_rows(store)
+    rows = [r for r in rows if (not task or r["task"] in task) and (not method or r["method"] in method)
+            and (not status or r["status"] in status or r["shown_status"] in status)]
+    if as_json:
+        for r in rows:
+            for k, v in r.items():
+                if isinstance(v, float) and math.isnan(v):
+                    r[k] = None
+        print_json(rows)
+        return
+    table = Table(title=f"{len(rows)} runs")
+    for col in ("id", "task", "method", "variant", "seed", "profile", "status", "updates", "samples/s",
+                "train success", "eval success"):
+        table.add_column(col, justify="right" if col in ("id", "seed", "updates", "samples/s") else "left")
+    colour = {"finished": "green", "running": "cyan", "failed": "red", "interrupted": "yellow", "pending": "white"}
+
+    def pct(x):
+        return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.0%}"
+
+    for r in rows:
+        sps = r["samples_per_s"]
+        table.add_row(str(r["id"]), r["task"], r["method"], r["variant"] or "-", str(r["seed"]), r["profile"],
+                      f"[{colour.get(r['shown_status'], 'white')}]{r['shown_status']}[/]",
+                      f"{r['updates']}/{r['total_updates']}",
+                      "-" if sps is None or (isinstance(sps, float) and math.isnan(sps)) else f"{sps:,.0f}",
+                      pct(r["train_success"]),
+                      f"{pct(r['eval_success'])} ({r['eval_episodes']})" if r["eval_episodes"] else "-")
+    console.print(table)
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("run")
+    def run(
+        ctx: typer.Context,
+        task: list[str] = typer.Option([], "--task", "-t", help="Task (repeatable; default: every task in experiments.yaml)."),
+        method: list[str] = typer.Option([], "--method", "-m", help="Method preset (repeatable; default: experiments.yaml's methods)."),
+        ablation: list[str] = typer.Option([], "--ablation", "-a", help="A named ablation from experiments.yaml (repeatable)."),
+        seeds: Optional[int] = typer.Option(None, "--seeds", help="Seeds 0..N-1 (default: experiments.yaml's seeds)."),
+        seed_list: Optional[str] = typer.Option(None, "--seed-list", help="Explicit seeds, e.g. 0,1,2."),
+        profile: Optional[str] = typer.Option(None, "--profile", "-p", help="paper | cpu | smoke (default: experiments.yaml's profile)."),
+        jobs: int = typer.Option(1, "--jobs", "-j", help="Runs in parallel (threads are split between them)."),
+        executor: str = typer.Option("local", "--executor", help="local | slurm (| submitit-local, submitit-debug: the submitit path on this machine)."),
+        runs_dir: Optional[Path] = typer.Option(None, "--runs-dir", help="Root of the run folders (default: paths.runs)."),
+        db: Optional[Path] = typer.Option(None, "--db", help="Results store (default: paths.db)."),
+        force: bool = typer.Option(False, "--force", help="Re-run finished runs from scratch."),
+        no_eval: bool = typer.Option(False, "--no-eval", help="Train only; evaluate later with `cgx eval`."),
+        grid: list[str] = typer.Option([], "--set", help="Variant overrides: KEY=a,b,c gives one variant per value; several --set give a grid. Learner keys start with method. (e.g. method.algorithm.advantage_mix=raw)."),
+        dry_run: bool = typer.Option(False, "--dry-run", help="Print the runs (and their config hashes) without running."),
+        slurm_partition: Optional[str] = typer.Option(None, "--slurm-partition", help="Slurm partition (--executor slurm)."),
+        slurm_time_min: int = typer.Option(24 * 60, "--slurm-time-min", help="Slurm time limit per run, minutes."),
+        slurm_cpus: int = typer.Option(2, "--slurm-cpus", help="CPUs per Slurm task."),
+        as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
+    ) -> None:
+        """Train (and evaluate) every (task, method/ablation, variant, seed); resumable, into the store.
+
+        Each run gets runs/<task>/<method>[/<variant>]/seed<k>/ (config, run.json with the git commit,
+        checkpoints/, tb/ TensorBoard logs, train.log). A run finished before with the same config
+        hash and seed is skipped unless --force; an interrupted one resumes from its last checkpoint.
+        """
+        _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor, runs_dir, db, force, no_eval,
+             grid, dry_run, slurm_partition, slurm_time_min, slurm_cpus, as_json)
+
+    @app.command("eval")
+    def eval_(
+        ctx: typer.Context,
+        run_ids: list[int] = typer.Option([], "--run", help="Run id (repeatable; see `cgx status`)."),
+        task: list[str] = typer.Option([], "--task", "-t"),
+        method: list[str] = typer.Option([], "--method", "-m"),
+        variant: list[str] = typer.Option([], "--variant"),
+        seed: list[int] = typer.Option([], "--seed"),
+        checkpoint: Optional[int] = typer.Option(None, "--checkpoint", help="Updates of the checkpoint (default: the newest)."),
+        episodes: Optional[int] = typer.Option(None, "--episodes", "-n", help="Episodes per run (default: the profile's eval_episodes)."),
+        stochastic: bool = typer.Option(False, "--stochastic", help="Sample actions instead of the mean action."),
+        num_envs: Optional[int] = typer.Option(None, "--num-envs", help="Parallel envs (default: min(episodes, profile num_envs))."),
+        db: Optional[Path] = typer.Option(None, "--db", help="Results store (default: paths.db)."),
+        as_json: bool = typer.Option(False, "--json"),
+    ) -> None:
+        """Evaluate stored runs: exactly N episodes per run, one store row per episode (replacing that
+        checkpoint's previous evaluation)."""
+        _eval(ctx, run_ids, task, method, variant, seed, checkpoint, episodes, stochastic, num_envs, db, as_json)
+
+    def status(
+        ctx: typer.Context,
+        db: Optional[Path] = typer.Option(None, "--db", help="Results store (default: paths.db)."),
+        task: list[str] = typer.Option([], "--task", "-t"),
+        method: list[str] = typer.Option([], "--method", "-m"),
+        status_: list[str] = typer.Option([], "--status", help="pending | running | interrupted | finished | failed"),
+        as_json: bool = typer.Option(False, "--json"),
+    ) -> None:
+        """The runs in the store: status, progress, samples/s, training and evaluation success."""
+        _status(ctx, db, task, method, status_, as_json)
+
+    app.command("status")(status)
+    app.command("ls", hidden=True)(status)
+
+    @db_app.command("export")
+    def export(
+        ctx: typer.Context,
+        csv: Path = typer.Option(..., "--csv", help="Folder for runs.csv, metrics.csv, episodes.csv."),
+        db: Optional[Path] = typer.Option(None, "--db", help="Results store (default: paths.db)."),
+    ) -> None:
+        """Export the store's tables as CSV."""
+
+        @user_errors
+        def _do():
+            with _existing_store(ctx, db) as store:
+                for p in store.export_csv(csv):
+                    console.print(str(p), highlight=False, soft_wrap=True)
+
+        _do()
+
+    app.add_typer(db_app, name="db")
+
+
+__all__ = ["register", "status_rows", "fail"]

@@ -1,0 +1,223 @@
+"""Where runs execute: in this process, a local process pool, or Slurm (job arrays) via submitit.
+
+Why all three share one worker function (:func:`run_one`) taking a JSON-able spec and the store
+path: the store file is the only channel back (progress, metrics, episodes, status), so the
+parent process never needs the worker's memory, and the same code runs in a pool process, a Slurm
+array task on a shared file system, or submitit's local/debug executors (used by the tests).
+
+Threads: on C cores with J parallel runs each run gets ``min(profile threads, max(1, C // J))``
+torch threads and MuJoCo threads (set in the worker's environment before torch is imported, and
+in its config so the env's rollout uses that many), so J runs never oversubscribe the machine.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import time
+import traceback
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+from cgx.experiments.identity import RunSpec
+
+EXECUTORS = ("local", "slurm", "submitit-local", "submitit-debug")
+
+
+def available_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+def threads_per_run(jobs: int, cores: int | None = None) -> int:
+    return max(1, (cores or available_cores()) // max(1, jobs))
+
+
+def cap_threads(spec: RunSpec, limit: int) -> RunSpec:
+    """A copy of ``spec`` whose profile uses at most ``limit`` torch and MuJoCo threads."""
+    spec = copy.deepcopy(spec)
+    prof = spec.raw.setdefault("profiles", {}).setdefault(spec.profile, {})
+    for key in ("torch_threads", "sim_threads"):
+        current = prof.get(key, spec.config().profiles[spec.profile].__dict__[key])
+        prof[key] = max(1, min(int(current), limit))
+    return spec
+
+
+def _set_thread_env(threads: int) -> None:
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ[var] = str(threads)
+
+
+def run_one(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: dict | None = None) -> dict:
+    """Train (resuming) and evaluate one run; mark it finished or failed in the store.
+
+    Never raises for a run's own failure (the error is stored and returned), so one bad run does
+    not stop a sweep. Returns {"key", "run_id", "status", "error", ...}.
+    """
+    from cgx.errors import CgxError
+    from cgx.experiments.store import Store
+    from cgx.experiments.train import RunBusy, train
+
+    spec = RunSpec.from_json(spec_json)
+    prof = spec.raw.get("profiles", {}).get(spec.profile, {})
+    if "torch_threads" in prof:
+        _set_thread_env(int(prof["torch_threads"]))
+    out: dict[str, Any] = {"key": spec.key, "run_id": spec.run_id, "status": "failed", "error": None}
+    try:
+        result = train(spec, db_path)
+        out.update(result)
+        if not no_eval:
+            from cgx.experiments.evaluate import evaluate_run
+
+            with Store(db_path) as store:
+                ev = evaluate_run(store, store.get_run(spec.run_id), **(eval_kwargs or {}))
+            out["eval"] = ev
+        with Store(db_path) as store:
+            store.finish_run(spec.run_id)
+        out["status"] = "finished"
+    except RunBusy as err:
+        out.update(status="busy", error=str(err))
+    except KeyboardInterrupt:
+        _mark_failed(db_path, spec.run_id, "interrupted (KeyboardInterrupt); re-run to resume")
+        raise
+    except Exception as err:  # noqa: BLE001 - stored and reported per run
+        msg = str(err) if isinstance(err, CgxError) else f"{type(err).__name__}: {err}"
+        detail = traceback.format_exc()
+        try:
+            log = Path(spec.run_dir) / "train.log"
+            with open(log, "a") as f:
+                f.write(detail)
+        except OSError:
+            pass
+        _mark_failed(db_path, spec.run_id, msg)
+        out["error"] = msg
+    return out
+
+
+def _mark_failed(db_path: str, run_id: int | None, msg: str) -> None:
+    from cgx.experiments.store import Store
+
+    if run_id is None:
+        return
+    with Store(db_path) as store:
+        store.fail_run(run_id, msg)
+
+
+def _worker_init(threads: int) -> None:
+    _set_thread_env(threads)
+
+
+def execute(specs: list[RunSpec], db_path: str | Path, *, executor: str = "local", jobs: int = 1,
+            no_eval: bool = False, eval_kwargs: dict | None = None, folder: str | Path | None = None,
+            slurm: dict | None = None, poll: Callable[[], None] | None = None,
+            poll_interval: float = 0.5) -> list[dict]:
+    """Run every spec; ``poll`` is called regularly while runs progress (the progress display).
+
+    ``executor``: ``local`` (in this process when jobs == 1, else a spawn process pool of J
+    workers), ``slurm`` (submitit Slurm job array, at most J tasks at once), ``submitit-local`` /
+    ``submitit-debug`` (submitit's LocalExecutor / DebugExecutor: the same submission path on
+    one machine, for tests).
+    """
+    if executor not in EXECUTORS:
+        raise ValueError(f"unknown executor {executor!r} (known: {', '.join(EXECUTORS)})")
+    db_path = str(db_path)
+    jobs = max(1, int(jobs))
+    limit = threads_per_run(jobs if executor != "slurm" else 1)
+    specs = [cap_threads(s, limit) for s in specs]
+    payloads = [s.to_json() for s in specs]
+    if not payloads:
+        return []
+    if executor == "local" and jobs == 1:
+        return _run_inline(payloads, db_path, no_eval, eval_kwargs, poll, poll_interval)
+    if executor == "local":
+        return _run_pool(payloads, db_path, jobs, limit, no_eval, eval_kwargs, poll, poll_interval)
+    return _run_submitit(payloads, db_path, executor, jobs, no_eval, eval_kwargs, folder, slurm or {},
+                         poll, poll_interval)
+
+
+def _run_inline(payloads, db_path, no_eval, eval_kwargs, poll, poll_interval) -> list[dict]:
+    import threading
+
+    stop = threading.Event()
+
+    def ticker():
+        while not stop.wait(poll_interval):
+            try:
+                poll()
+            except Exception:  # noqa: BLE001 - a display glitch must not stop training
+                pass
+
+    thread = None
+    if poll:
+        thread = threading.Thread(target=ticker, daemon=True)
+        thread.start()
+    try:
+        results = [run_one(p, db_path, no_eval, eval_kwargs) for p in payloads]
+    finally:
+        stop.set()
+        if thread:
+            thread.join()
+    if poll:
+        poll()
+    return results
+
+
+def _run_pool(payloads, db_path, jobs, threads, no_eval, eval_kwargs, poll, poll_interval) -> list[dict]:
+    import multiprocessing as mp
+
+    results: list[dict] = []
+    ctx = mp.get_context("spawn")  # a clean interpreter: no forked torch thread pools or locks
+    with ProcessPoolExecutor(max_workers=min(jobs, len(payloads)), mp_context=ctx,
+                             initializer=_worker_init, initargs=(threads,)) as pool:
+        pending = {pool.submit(run_one, p, db_path, no_eval, eval_kwargs) for p in payloads}
+        while pending:
+            done, pending = wait(pending, timeout=poll_interval, return_when=FIRST_COMPLETED)
+            for fut in done:
+                results.append(fut.result())
+            if poll:
+                poll()
+    return results
+
+
+def _run_submitit(payloads, db_path, executor, jobs, no_eval, eval_kwargs, folder, slurm, poll,
+                  poll_interval) -> list[dict]:
+    import submitit
+
+    folder = Path(folder or "runs/.submitit")
+    folder.mkdir(parents=True, exist_ok=True)
+    if executor == "submitit-debug":
+        ex = submitit.DebugExecutor(folder=str(folder))
+    elif executor == "submitit-local":
+        ex = submitit.LocalExecutor(folder=str(folder))
+        ex.update_parameters(timeout_min=int(slurm.get("timeout_min", 24 * 60)))
+    else:
+        ex = submitit.AutoExecutor(folder=str(folder), cluster="slurm")
+        params: dict[str, Any] = {
+            "timeout_min": int(slurm.get("timeout_min", 24 * 60)),
+            "cpus_per_task": int(slurm.get("cpus_per_task", 2)),
+            "slurm_array_parallelism": jobs,
+            "name": "cgx-run",
+        }
+        if slurm.get("partition"):
+            params["slurm_partition"] = slurm["partition"]
+        ex.update_parameters(**params)
+    n = len(payloads)
+    job_list = ex.map_array(run_one, payloads, [db_path] * n, [no_eval] * n, [eval_kwargs] * n)
+    if executor == "submitit-debug":  # runs in this process when the result is asked for
+        return [j.result() for j in job_list]
+    results: list[dict | None] = [None] * n
+    while any(r is None for r in results):
+        for i, job in enumerate(job_list):
+            if results[i] is None and job.done():
+                try:
+                    results[i] = job.result()
+                except Exception as err:  # noqa: BLE001 - the job itself died (timeout, node failure)
+                    results[i] = {"key": RunSpec.from_json(payloads[i]).key, "status": "failed",
+                                  "run_id": payloads[i].get("run_id"), "error": f"submitit job failed: {err}"}
+        if poll:
+            poll()
+        time.sleep(poll_interval)
+    return [r for r in results if r is not None]

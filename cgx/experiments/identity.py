@@ -1,0 +1,125 @@
+"""What a run *is*: its spec, its config hash, its folder, and the code it ran with.
+
+Why a hash of the resolved settings rather than of the whole experiments.yaml: editing one task's
+settings must not make every other task's finished runs look new. The hash covers exactly what
+changes a run's numbers: the task and its settings, the asset sets it draws from and the contact
+candidates, the profile's budgets and sizes (not thread counts, which are an execution detail the
+executor sets), the method, the variant's overrides and the full learner config that
+``cgx.rl.methods.build_train_cfg`` produced (so a change to a preset changes the hash too).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import re
+import subprocess
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from cgx.config import Config, from_raw
+
+# Profile fields that change how fast a run goes, never what it computes.
+EXECUTION_ONLY = ("torch_threads", "sim_threads")
+
+
+@dataclass
+class RunSpec:
+    """Everything a worker process needs to train and evaluate one run (picklable, JSON-able)."""
+
+    task: str
+    method: str
+    variant: str
+    seed: int
+    profile: str
+    raw: dict  # the resolved experiments.yaml tree (variant's config overrides applied)
+    source: str  # the file it came from (for error messages)
+    config_overrides: dict = field(default_factory=dict)  # the variant's config keys (already in raw)
+    method_overrides: dict = field(default_factory=dict)  # the variant's ``method.*`` keys, prefix dropped
+    train_cfg: dict = field(default_factory=dict)
+    config_hash: str = ""
+    run_dir: str = ""
+    total_updates: int = 0
+    run_id: int | None = None
+    git_commit: str | None = None
+    git_dirty: bool | None = None
+
+    @property
+    def key(self) -> str:
+        parts = [self.task, self.method] + ([self.variant] if self.variant else []) + [f"seed{self.seed}"]
+        return "/".join(parts)
+
+    def config(self) -> Config:
+        return from_raw(self.raw, self.source)
+
+    def identity(self) -> dict:
+        """The part of the run that its hash covers (see module docstring)."""
+        cfg = self.config()
+        return identity_dict(cfg, self.task, self.method, self.variant_overrides(), self.train_cfg)
+
+    def variant_overrides(self) -> dict:
+        return dict(self.config_overrides) | {f"method.{k}": v for k, v in self.method_overrides.items()}
+
+    def to_json(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, data: dict) -> "RunSpec":
+        return cls(**data)
+
+
+def identity_dict(cfg: Config, task: str, method: str, overrides: dict, train_cfg: dict) -> dict:
+    d = cfg.to_dict()
+    task_cfg = d["tasks"].get(task, {})
+    sets = {s.replace("-", "_") for s in task_cfg.get("sets", [])}
+    profile = {k: v for k, v in d["profiles"][cfg.profile].items() if k not in EXECUTION_ONLY}
+    return {
+        "task": task,
+        "task_cfg": task_cfg,
+        "assets": {"contacts": d["assets"]["contacts"], "sets": {s: d["assets"]["sets"][s] for s in sorted(sets)}},
+        "profile": cfg.profile,
+        "profile_cfg": profile,
+        "method": method,
+        "overrides": overrides,
+        "train_cfg": train_cfg,
+    }
+
+
+def canonical_json(data: Any) -> str:
+    return json.dumps(data, sort_keys=True, separators=(",", ":"), default=str)
+
+
+def config_hash(identity: dict) -> str:
+    """16 hex digits of sha256 over the canonical JSON of ``identity``."""
+    return hashlib.sha256(canonical_json(identity).encode()).hexdigest()[:16]
+
+
+_UNSAFE = re.compile(r"[^A-Za-z0-9._=+,@-]+")
+
+
+def safe_name(text: str) -> str:
+    """A folder-safe rendering of a variant name (``a.b=[1,2]`` -> ``a.b=_1,2_``)."""
+    return _UNSAFE.sub("_", text).strip("_") or "_"
+
+
+def run_dir_for(runs_root: str | Path, task: str, method: str, variant: str, seed: int) -> Path:
+    """``<runs>/<task>/<method>[/<variant>]/seed<k>``."""
+    p = Path(runs_root) / task / safe_name(method)
+    if variant:
+        p = p / safe_name(variant)
+    return p / f"seed{seed}"
+
+
+def git_info(path: str | Path | None = None) -> tuple[str | None, bool | None]:
+    """(commit, dirty) of the git repository holding cgx's source, or (None, None) outside git."""
+    where = Path(path) if path else Path(__file__).resolve().parent
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True,
+                                timeout=10, check=True).stdout.strip()
+        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=where,
+                                capture_output=True, text=True, timeout=10, check=True).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None, None
+    return commit or None, bool(status.strip())

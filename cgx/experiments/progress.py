@@ -1,0 +1,101 @@
+"""The live display of a sweep, read from the store (so it works for every executor).
+
+One row per active run (updates done/total, samples/s, ETA, current training success) and one
+overall row (updates over all runs). Finished runs leave the live area and print one line each.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from cgx.experiments.store import Store
+
+
+def _fmt_eta(seconds: float | None) -> str:
+    if seconds is None or not math.isfinite(seconds):
+        return "--:--"
+    seconds = int(seconds)
+    h, rem = divmod(seconds, 3600)
+    m, s = divmod(rem, 60)
+    return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
+
+
+class SweepProgress:
+    """``with SweepProgress(db, runs) as p: execute(..., poll=p.poll)``."""
+
+    def __init__(self, db_path: str | Path, runs: list[dict], console: Console | None = None):
+        self.db_path = str(db_path)
+        self.runs = {int(r["run_id"]): r for r in runs}  # run_id -> {"key", "total_updates", ...}
+        self.console = console or Console(file=sys.stdout)  # our own handle: training redirects sys.stdout
+        self.progress = Progress(
+            TextColumn("{task.description}"), BarColumn(bar_width=24), MofNCompleteColumn(),
+            TextColumn("{task.fields[info]}"), TimeElapsedColumn(),
+            console=self.console, redirect_stdout=False, redirect_stderr=False, transient=False,
+        )
+        total = sum(int(r["total_updates"]) for r in runs)
+        self.overall = self.progress.add_task("[bold]all runs", total=total, info=f"{len(runs)} runs")
+        self.tasks: dict[int, int] = {}
+        self.reported: set[int] = set()
+        self._store: Store | None = None
+
+    def __enter__(self) -> "SweepProgress":
+        self.progress.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        try:
+            self.poll()
+        finally:
+            self.progress.stop()
+            if self._store is not None:
+                self._store.close()
+
+    def poll(self) -> None:
+        if self._store is None:
+            self._store = Store(self.db_path)
+        rows = {r["id"]: r for r in self._store.select_runs(ids=list(self.runs))}
+        succ = {}
+        if rows:
+            marks = ", ".join("?" * len(rows))
+            for run_id, value in self._store.db.execute(
+                    f"""SELECT run_id, value FROM metrics m WHERE name = 'success_rate' AND run_id IN ({marks})
+                        AND "update" = (SELECT MAX("update") FROM metrics m2 WHERE m2.run_id = m.run_id
+                        AND m2.name = 'success_rate')""", list(rows)).fetchall():
+                succ[run_id] = value
+        done_total = 0
+        finished = 0
+        for run_id, info in self.runs.items():
+            row = rows.get(run_id)
+            if row is None:
+                continue
+            total = int(row["total_updates"] or info["total_updates"])
+            updates = int(row["updates"] or 0)
+            status = row["status"]
+            done_total += total if status == "finished" else updates
+            finished += status in ("finished", "failed")
+            if status in ("finished", "failed"):
+                if run_id in self.tasks:
+                    self.progress.update(self.tasks[run_id], completed=updates, visible=False)
+                if run_id not in self.reported and info.get("report", True):
+                    self.reported.add(run_id)
+                    mark = "[green]finished[/]" if status == "finished" else f"[red]failed[/]: {row['error']}"
+                    self.progress.console.print(f"{info['key']}: {mark}", highlight=False, soft_wrap=True)
+                continue
+            if status != "running" and updates == 0:
+                continue
+            sps = row["samples_per_s"]
+            per_update = (row["samples"] / updates) if updates else None
+            eta = (total - updates) * per_update / sps if sps and per_update else None
+            s = succ.get(run_id)
+            fields = (f"{sps:,.0f} samples/s" if sps else "- samples/s") + f"  ETA {_fmt_eta(eta)}" + \
+                     (f"  success {s:.0%}" if s is not None else "")
+            if run_id not in self.tasks:
+                self.tasks[run_id] = self.progress.add_task(info["key"], total=total, info=fields)
+            self.progress.update(self.tasks[run_id], completed=updates, total=total, info=fields)
+        self.progress.update(self.overall, completed=done_total,
+                             info=f"{finished}/{len(self.runs)} runs done")

@@ -1,0 +1,189 @@
+"""From the command line's selection to the list of runs: tasks x methods/ablations x grid x seeds.
+
+A *variant* is a set of overrides on top of a method: a named ablation from experiments.yaml's
+``ablations:`` section, and/or a grid point of ``cgx run --set key=a,b,c`` (one variant per value,
+the cartesian product when several keys are given). The variant is part of the run's identity: its
+own folder, its own ``variant`` column, its own config hash.
+
+Override keys are config keys (``assets.contacts.count``), validated exactly like experiments.yaml,
+or learner keys under ``method.`` (``method.advantage_normalisation``), which are handed, prefix
+dropped, to ``cgx.rl.methods.build_train_cfg(method, profile, overrides)``.
+
+Everything here is validated before anything is written: a bad value is a one-line ConfigError.
+"""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+from typing import Any, Callable
+
+from cgx.config import ConfigError, apply_overrides, from_raw, parse_override
+from cgx.errors import CgxError
+from cgx.experiments.identity import RunSpec, config_hash, identity_dict, run_dir_for
+
+METHOD_PREFIX = "method."
+
+
+def split_values(text: str) -> list[str]:
+    """Split on commas that are not inside brackets, braces or quotes: ``1,[2,3],'a,b'`` -> 3 items."""
+    out, depth, quote, cur = [], 0, None, []
+    for ch in text:
+        if quote:
+            quote = None if ch == quote else quote
+        elif ch in "'\"":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            out.append("".join(cur))
+            cur = []
+            continue
+        cur.append(ch)
+    out.append("".join(cur))
+    return out
+
+
+def parse_grid(items: list[str]) -> list[tuple[str, list[Any], list[str]]]:
+    """``["a.b=1,2", "c=x"]`` -> ``[("a.b", [1, 2], ["1", "2"]), ("c", ["x"], ["x"])]``."""
+    grid, seen = [], set()
+    for item in items:
+        key, _ = parse_override(item)  # checks KEY=VALUE shape
+        raw_values = split_values(item.split("=", 1)[1])
+        if any(not v.strip() for v in raw_values):
+            raise ConfigError("--set", key, item, "empty value in the comma-separated list")
+        if key in seen:
+            raise ConfigError("--set", key, item, "key given twice")
+        seen.add(key)
+        values = [parse_override(f"{key}={v.strip()}")[1] for v in raw_values]
+        grid.append((key, values, [v.strip() for v in raw_values]))
+    return grid
+
+
+def grid_points(grid: list[tuple[str, list[Any], list[str]]]) -> list[tuple[dict, str]]:
+    """Cartesian product: a list of (overrides, name) with name ``k1=v1,k2=v2`` ('' for no grid)."""
+    if not grid:
+        return [({}, "")]
+    points = []
+    for combo in itertools.product(*[list(zip(values, texts)) for _, values, texts in grid]):
+        overrides = {key: value for (key, _, _), (value, _) in zip(grid, combo)}
+        name = ",".join(f"{key}={text}" for (key, _, _), (_, text) in zip(grid, combo))
+        points.append((overrides, name))
+    return points
+
+
+def split_overrides(overrides: dict) -> tuple[dict, dict]:
+    """-> (config overrides, learner overrides with the ``method.`` prefix dropped)."""
+    config, method = {}, {}
+    for k, v in overrides.items():
+        if k.startswith(METHOD_PREFIX):
+            method[k[len(METHOD_PREFIX):]] = v
+        else:
+            config[k] = v
+    return config, method
+
+
+def parse_seeds(seeds: int | None, seed_list: str | None, default: int) -> list[int]:
+    if seeds is not None and seed_list:
+        raise CgxError("give --seeds or --seed-list, not both")
+    if seed_list:
+        try:
+            out = [int(s) for s in seed_list.split(",") if s.strip()]
+        except ValueError:
+            raise CgxError(f"--seed-list {seed_list!r}: expected integers separated by commas, e.g. 0,1,2") from None
+        if not out or any(s < 0 for s in out) or len(set(out)) != len(out):
+            raise CgxError(f"--seed-list {seed_list!r}: expected distinct non-negative integers")
+        return out
+    n = default if seeds is None else seeds
+    if n < 1:
+        raise CgxError(f"--seeds {n}: must be at least 1")
+    return list(range(n))
+
+
+def known_methods(cfg_methods: list[str]) -> list[str]:
+    """The method presets of the learner (cgx.rl.methods.PRESETS), else experiments.yaml's list."""
+    try:
+        from cgx.rl.methods import PRESETS
+    except ImportError:
+        return list(cfg_methods)
+    return list(PRESETS)
+
+
+def default_build_train_cfg(method: str, profile: Any, overrides: dict) -> dict:
+    from cgx.rl.methods import build_train_cfg
+
+    return build_train_cfg(method, profile, overrides or None)
+
+
+def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: list[str] | None,
+              ablations: list[str] | None, seeds: list[int], profile: str | None, grid: list[str],
+              runs_root: str | Path, build_train_cfg: Callable[[str, Any, dict], dict] | None = None,
+              known_tasks: list[str] | None = None) -> list[RunSpec]:
+    """Expand the selection into validated, hashed RunSpecs (nothing is written)."""
+    from cgx.sim.tasks import TASKS
+
+    build = build_train_cfg or default_build_train_cfg
+    base = from_raw(base_raw, source)
+    profile = profile or base.profile
+    if profile not in base.profiles:
+        raise ConfigError(source, "profile", profile, f"no such profile (known: {', '.join(base.profiles)})")
+    all_tasks = list(known_tasks or TASKS)
+    tasks = list(tasks or base.tasks)
+    for t in tasks:
+        if t not in all_tasks:
+            raise CgxError(f"unknown task {t!r} (known: {', '.join(all_tasks)})")
+    valid_methods = known_methods(base.methods)
+    ablations = list(ablations or [])
+    for a in ablations:
+        if a not in base.ablations:
+            known = ", ".join(base.ablations) or "none defined"
+            raise CgxError(f"unknown ablation {a!r} (known: {known}; see experiments.yaml ablations:)")
+    methods = list(methods or ([] if ablations else base.methods))
+    for m in methods + [base.ablations[a].method for a in ablations]:
+        if m not in valid_methods:
+            raise CgxError(f"unknown method {m!r} (known: {', '.join(valid_methods)})")
+    points = grid_points(parse_grid(grid))
+
+    # (method, ablation name or None, its overrides, the tasks it applies to)
+    bases: list[tuple[str, str | None, dict, list[str]]] = [(m, None, {}, tasks) for m in methods]
+    for a in ablations:
+        ab = base.ablations[a]
+        on = [t for t in tasks if not ab.tasks or t in ab.tasks] if tasks else list(ab.tasks)
+        if ab.tasks and not on:
+            raise CgxError(f"ablation {a!r} applies to tasks {', '.join(ab.tasks)}, none of {', '.join(tasks)}")
+        bases.append((ab.method, a, dict(ab.set), on))
+
+    specs: list[RunSpec] = []
+    seen: dict[tuple, str] = {}
+    for method, ablation, ab_overrides, on_tasks in bases:
+        for point, point_name in points:
+            overrides = ab_overrides | point
+            variant = ",".join(x for x in (ablation or "", point_name) if x)
+            cfg_over, method_over = split_overrides(overrides)
+            raw = apply_overrides(base_raw, cfg_over, file=f"ablations.{ablation}" if ablation else "--set")
+            raw["profile"] = profile
+            cfg = from_raw(raw, source)
+            prof = cfg.profiles[profile]
+            try:
+                train_cfg = build(method, prof, method_over)
+            except (ConfigError, CgxError):
+                raise
+            except (KeyError, ValueError, TypeError) as err:
+                where = f"ablation {ablation!r}" if ablation else "--set"
+                raise CgxError(f"{where}: learner overrides {method_over!r} rejected: {err}") from None
+            for task in on_tasks:
+                ident = identity_dict(cfg, task, method, cfg_over | {f"method.{k}": v for k, v in method_over.items()},
+                                      train_cfg)
+                h = config_hash(ident)
+                for seed in seeds:
+                    run_dir = run_dir_for(runs_root, task, method, variant, seed)
+                    if (h, seed) in seen:  # e.g. an ablation equal to a plain method run
+                        continue
+                    seen[(h, seed)] = str(run_dir)
+                    specs.append(RunSpec(task=task, method=method, variant=variant, seed=seed, profile=profile,
+                                         raw=raw, source=source, config_overrides=cfg_over,
+                                         method_overrides=method_over, train_cfg=train_cfg, config_hash=h,
+                                         run_dir=str(run_dir), total_updates=prof.updates))
+    return specs

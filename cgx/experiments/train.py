@@ -1,0 +1,338 @@
+"""Train one (task, method, variant, seed) run with rsl_rl's stock ``OnPolicyRunner``, resumably.
+
+Why hooks on the stock runner instead of a copy of its loop: the learning loop stays rsl_rl's
+(rollout, ``alg.update()``, TensorBoard logging), and cgx only observes it. Three instance-level
+hooks are installed on the runner:
+
+- ``logger.process_env_step``: per step, the env's ``extras["reward_groups"]`` and finished
+  ``extras["episodes"]`` are accumulated (success rate, per-group reward);
+- ``logger.log``: after each update, that update's metrics go to the store in one transaction;
+- ``save``: the runner asks to save after every update (``save_interval`` is set to 1) and this hook
+  writes an atomic checkpoint every ``profile.save_interval`` updates and at the end, named by
+  updates completed (see checkpoints.py), with the RNG states.
+
+Resume: the newest readable checkpoint is loaded; the algorithm's own state, including
+MultiCriticPPO's ``update_count`` that drives the weight schedule, comes from it, and the runner's
+iteration index is set to the updates completed, so the next update is the one after the
+checkpoint (rsl_rl would otherwise re-run the checkpoint's index). Store rows past the checkpoint
+are dropped and re-done, so a kill -9 at any point leaves no duplicate and no gap.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import fcntl
+import json
+import os
+import random
+import sys
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any, Callable
+
+import yaml
+
+from cgx.errors import CgxError
+from cgx.experiments import checkpoints as ck
+from cgx.experiments.identity import RunSpec
+from cgx.experiments.store import Store, now
+
+GROUPS = ("task", "exploration", "regularisation")
+SUCCESS_WINDOW = 100  # episodes; the training success rate is over the last this many finished episodes
+
+
+class RunBusy(CgxError):
+    """Another process holds this run's lock (it is being trained right now)."""
+
+
+@contextlib.contextmanager
+def run_lock(run_dir: str | Path):
+    """An exclusive, non-blocking lock on ``<run_dir>/.lock``; released by the OS if we die."""
+    path = Path(run_dir) / ".lock"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise RunBusy(f"{run_dir} is locked by another process (a run in progress)") from None
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        yield
+    finally:
+        os.close(fd)
+
+
+def is_locked(run_dir: str | Path) -> bool:
+    """Whether some live process holds the run's lock (used by ``cgx status`` to spot stale runs)."""
+    path = Path(run_dir) / ".lock"
+    if not path.exists():
+        return False
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    finally:
+        os.close(fd)
+    return False
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def store_config(spec: RunSpec) -> dict:
+    """What ``runs.config_json`` holds: enough to rebuild the env and the learner anywhere."""
+    return {"raw": spec.raw, "source": spec.source, "overrides": spec.variant_overrides(),
+            "train_cfg": spec.train_cfg}
+
+
+def write_run_files(spec: RunSpec) -> None:
+    """``config.yaml`` (the resolved config, overrides and learner config) and ``run.json`` (identity)."""
+    d = Path(spec.run_dir)
+    d.mkdir(parents=True, exist_ok=True)
+    meta_path = d / "run.json"
+    if meta_path.exists():
+        old = json.loads(meta_path.read_text())
+        if old.get("config_hash") != spec.config_hash:
+            raise CgxError(f"{d} holds a run with another config (hash {old.get('config_hash')}, this one "
+                           f"{spec.config_hash}); use another --runs-dir, or --force to replace it")
+    meta = {"task": spec.task, "method": spec.method, "variant": spec.variant, "seed": spec.seed,
+            "profile": spec.profile, "config_hash": spec.config_hash, "git_commit": spec.git_commit,
+            "git_dirty": spec.git_dirty, "run_id": spec.run_id, "written_at": now()}
+    _atomic_write(meta_path, json.dumps(meta, indent=2) + "\n")
+    resolved = {"task": spec.task, "method": spec.method, "variant": spec.variant, "seed": spec.seed,
+                "profile": spec.profile, "config_hash": spec.config_hash, "overrides": spec.variant_overrides(),
+                "config": spec.raw, "train_cfg": spec.train_cfg}
+    _atomic_write(d / "config.yaml", yaml.safe_dump(json.loads(json.dumps(resolved, default=str)), sort_keys=False))
+
+
+def seed_everything(seed: int) -> None:
+    import numpy as np
+    import torch
+
+    random.seed(seed)
+    np.random.seed(seed % (2**32))
+    torch.manual_seed(seed)
+
+
+def _rng_state() -> dict:
+    import numpy as np
+    import torch
+
+    return {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "random": random.getstate()}
+
+
+def _set_rng_state(state: dict | None) -> None:
+    import numpy as np
+    import torch
+
+    if not state:
+        return
+    torch.set_rng_state(state["torch"])
+    np.random.set_state(state["numpy"])
+    random.setstate(state["random"])
+
+
+def build_env(task: str, cfg: Any, num_envs: int, seed: int, env_factory: Callable | None = None):
+    """The task's VecEnv through the registry (``cgx.sim.tasks.make_env``), sized by the profile."""
+    prof = cfg.profiles[cfg.profile]
+    kwargs = {}
+    if prof.episode_length_s is not None:
+        kwargs["episode_length_s"] = prof.episode_length_s
+    if env_factory is None:
+        from cgx.sim.tasks import make_env as env_factory
+    return env_factory(task, cfg, num_envs, seed, **kwargs)
+
+
+class _Recorder:
+    """Collects per-step statistics and turns each update into store rows and checkpoints."""
+
+    def __init__(self, runner: Any, store: Store, spec: RunSpec, start_updates: int, prev_seconds: float,
+                 save_interval: int, samples_per_update: int, on_update: Callable[[dict], None] | None):
+        import torch
+
+        self.runner, self.store, self.spec = runner, store, spec
+        self.start_updates = start_updates
+        self.prev_seconds = prev_seconds
+        self.save_interval = save_interval
+        self.samples_per_update = samples_per_update
+        self.on_update = on_update
+        self.t0 = time.perf_counter()
+        self.successes: deque[float] = deque(maxlen=SUCCESS_WINDOW)
+        self.group_sum = torch.zeros(len(GROUPS), dtype=torch.float64)
+        self.steps = 0
+        self.episodes = 0
+        self.outcome_counts: dict[int, int] = {}
+        self.last_saved = -1
+        self.group_names = tuple(getattr(runner.env, "group_names", GROUPS))
+
+        self._orig_step = runner.logger.process_env_step
+        self._orig_log = runner.logger.log
+        runner.logger.process_env_step = self.process_env_step
+        runner.logger.log = self.log
+        runner.save = self.save
+        runner.cfg["save_interval"] = 1  # the runner offers a save after every update; self.save decides
+
+    # --- per step
+    def process_env_step(self, rewards, dones, extras, intrinsic_rewards=None) -> None:
+        self._orig_step(rewards, dones, extras, intrinsic_rewards)
+        groups = extras.get("reward_groups")
+        if groups is not None:
+            self.group_sum[: groups.shape[1]] += groups.detach().double().mean(dim=0).cpu()
+        self.steps += 1
+        eps = extras.get("episodes")
+        if eps is not None and "success" in eps and len(eps["success"]) > 0:
+            self.successes.extend(eps["success"].float().cpu().tolist())
+            self.episodes += int(len(eps["success"]))
+            if "outcome" in eps:
+                for o in eps["outcome"].long().cpu().tolist():
+                    self.outcome_counts[o] = self.outcome_counts.get(o, 0) + 1
+
+    # --- per update
+    def log(self, it: int, start_it: int, total_it: int, collect_time: float, learn_time: float,
+            loss_dict: dict, learning_rate: float, action_std: Any, rnd_weight: Any = None, **kw: Any) -> None:
+        import statistics
+
+        from cgx.sim.tasks import OUTCOMES
+
+        logger = self.runner.logger
+        mean_reward = statistics.mean(logger.rewbuffer) if len(logger.rewbuffer) else None
+        mean_len = statistics.mean(logger.lenbuffer) if len(logger.lenbuffer) else None
+        log_means = {}
+        for ep_info in logger.ep_extras:
+            for k, v in ep_info.items():
+                try:
+                    val = float(v.float().mean()) if hasattr(v, "float") else float(v)
+                except (TypeError, ValueError):
+                    continue
+                log_means.setdefault(k, []).append(val)
+        self._orig_log(it=it, start_it=start_it, total_it=total_it, collect_time=collect_time,
+                       learn_time=learn_time, loss_dict=loss_dict, learning_rate=learning_rate,
+                       action_std=action_std, rnd_weight=rnd_weight, **kw)
+
+        update = it + 1
+        samples = update * self.samples_per_update
+        session = time.perf_counter() - self.t0
+        done_here = update - self.start_updates
+        sps = done_here * self.samples_per_update / session if session > 0 else None
+        m: dict[str, float | None] = {
+            "samples": samples,
+            "samples_per_s": self.samples_per_update / max(collect_time + learn_time, 1e-9),
+            "episodes": self.episodes,
+            "learning_rate": learning_rate,
+            "action_std": float(action_std.detach().mean()) if hasattr(action_std, "mean") else action_std,
+            "mean_reward": mean_reward,
+            "mean_episode_length": mean_len,
+        }
+        if self.successes:
+            m["success_rate"] = sum(self.successes) / len(self.successes)
+        if self.episodes:
+            for o, n in self.outcome_counts.items():
+                m[f"outcome/{OUTCOMES[o]}"] = n / self.episodes
+        if self.steps:
+            for i, g in enumerate(self.group_names[: len(self.group_sum)]):
+                m[f"reward/{g}"] = float(self.group_sum[i] / self.steps)
+        weights = {k: v for k, v in loss_dict.items() if k.startswith("weight/")}
+        if not weights and hasattr(self.runner.alg, "group_weights"):
+            weights = {f"weight/{k}": v for k, v in self.runner.alg.group_weights.items()}
+        m.update(weights)
+        for k, v in loss_dict.items():
+            if not k.startswith("weight/"):
+                m[f"loss/{k}"] = v
+        for k, vals in log_means.items():
+            m[f"log/{k.lstrip('/')}"] = sum(vals) / len(vals)
+        self.store.record_update(self.spec.run_id, update, m, samples=samples, samples_per_s=sps,
+                                 train_seconds=self.prev_seconds + session)
+        if self.on_update:
+            self.on_update({"update": update, **m})
+        # reset the per-update accumulators
+        self.group_sum.zero_()
+        self.steps = 0
+        self.episodes = 0
+        self.outcome_counts = {}
+
+    def save(self, path: str | None = None, infos: dict | None = None) -> None:
+        update = self.runner.current_learning_iteration + 1
+        total = self.spec.total_updates
+        if update == self.last_saved or not (update % self.save_interval == 0 or update >= total):
+            return
+        saved = self.runner.alg.save()
+        saved["iter"] = update - 1
+        saved["infos"] = {"updates": update, "config_hash": self.spec.config_hash, "rng": _rng_state(),
+                          "run": self.spec.key}
+        ck.atomic_torch_save(saved, ck.checkpoint_path(self.spec.run_dir, update))
+        self.last_saved = update
+
+
+def train(spec: RunSpec, db_path: str | Path, *, env_factory: Callable | None = None,
+          on_update: Callable[[dict], None] | None = None, quiet_stdout: bool = True) -> dict:
+    """Train ``spec`` to ``spec.total_updates`` (resuming from its newest checkpoint).
+
+    The store row must exist (``Store.register_run``); this marks it running and records every
+    update. Returns {"updates", "resumed_from", "seconds"}. The caller evaluates and marks the run
+    finished (see :func:`run_one`).
+    """
+    import torch
+    from rsl_rl.runners import OnPolicyRunner
+
+    if spec.run_id is None:
+        raise ValueError("spec.run_id is not set; register the run in the store first")
+    cfg = spec.config()
+    prof = cfg.profiles[spec.profile]
+    run_dir = Path(spec.run_dir)
+    torch.set_num_threads(max(1, prof.torch_threads))
+    write_run_files(spec)
+    ck.clean_temporaries(run_dir)
+    store = Store(db_path)
+    log_path = run_dir / "train.log"
+    try:
+        latest = ck.load_latest(run_dir)
+        start = 0
+        if latest is not None:
+            start, loaded = latest
+            if loaded.get("infos", {}).get("config_hash") not in (None, spec.config_hash):
+                raise CgxError(f"{run_dir}: checkpoint model_{start}.pt belongs to another config")
+        row = store.get_run(spec.run_id) or {}
+        prev_seconds = float(row.get("train_seconds") or 0.0) if start > 0 else 0.0
+        samples_per_update = prof.num_envs * prof.num_steps_per_env
+        store.start_run(spec.run_id, git_commit=spec.git_commit, git_dirty=spec.git_dirty, resumed_from=start,
+                        updates=start, samples=start * samples_per_update)
+        if start >= spec.total_updates:
+            return {"updates": start, "resumed_from": start, "seconds": 0.0}
+
+        seed_everything(spec.seed)
+        with open(log_path, "a") as log, (contextlib.redirect_stdout(log) if quiet_stdout else contextlib.nullcontext()):
+            print(f"# {now()} {'resume from update ' + str(start) if start else 'start'}: {spec.key} "
+                  f"({spec.config_hash})", flush=True)
+            env = build_env(spec.task, cfg, prof.num_envs, spec.seed, env_factory)
+            train_cfg = copy.deepcopy(spec.train_cfg)
+            runner = OnPolicyRunner(env, train_cfg, log_dir=str(run_dir / "tb"), device="cpu")
+            # The git state of cgx's tree (not of the site-packages rsl_rl lives in) next to the TB logs.
+            runner.logger.git_status_repos = [str(Path(__file__).resolve())]
+            if latest is not None:
+                runner.alg.load(loaded, None, True)
+                runner.current_learning_iteration = start
+                _set_rng_state(loaded.get("infos", {}).get("rng"))
+            recorder = _Recorder(runner, store, spec, start, prev_seconds, prof.save_interval,
+                                 samples_per_update, on_update)
+            t0 = time.perf_counter()
+            runner.learn(num_learning_iterations=spec.total_updates - start)
+            seconds = time.perf_counter() - t0
+            recorder.save()  # no-op when the loop's last save already wrote the final checkpoint
+            writer = runner.logger.writer
+            if writer is not None and hasattr(writer, "close"):
+                writer.close()  # TensorBoard's SummaryWriter only flushes every 10 s otherwise
+            print(f"# {now()} trained to update {spec.total_updates} in {seconds:.1f} s", flush=True)
+            sys.stdout.flush()
+        close = getattr(env, "close", None)
+        if callable(close):
+            close()
+        return {"updates": spec.total_updates, "resumed_from": start, "seconds": seconds}
+    finally:
+        store.close()

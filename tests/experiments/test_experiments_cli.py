@@ -1,0 +1,151 @@
+"""`cgx run / eval / status / db export` end to end on toy_push (torch only, seconds), and the
+one-line validation errors that write nothing."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from cgx.cli import app
+from cgx.experiments.store import Store
+from cgx.sim.tasks import OUTCOMES
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def write_config(tmp_path: Path, **smoke) -> Path:
+    """experiments.yaml plus a toy_push task whose 2 s episodes end inside a smoke run."""
+    raw = yaml.safe_load((ROOT / "experiments.yaml").read_text())
+    raw["tasks"]["toy_push"] = {"sets": [], "episode_length_s": 2.0, "goal_radius": 1.0}
+    raw["profiles"]["smoke"].update(smoke)
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump(raw, sort_keys=False))
+    return path
+
+
+@pytest.fixture
+def here(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    return tmp_path
+
+
+def cgx(*args: str):
+    return CliRunner().invoke(app, list(args))
+
+
+def _episode_rows(db: Path) -> list[tuple]:
+    with Store(db) as s:
+        df = s.episodes_df(expand_extras=False)
+    cols = ["seed", "checkpoint", "episode", "outcome", "success", "completion_time", "final_distance",
+            "max_tilt", "displacement", "deterministic", "extras_json"]
+    return [tuple(map(repr, r)) for r in df[cols].itertuples(index=False)]
+
+
+def test_run_trains_evaluates_skips_and_forces(here):
+    cfg = write_config(here)
+    res = cgx("-c", str(cfg), "run", "--task", "toy_push", "--method", "mc+ws", "--seeds", "2", "--profile", "smoke")
+    assert res.exit_code == 0, res.output
+    with Store("results.sqlite") as s:
+        runs = s.runs_df()
+        eps = s.episodes_df()
+        metrics = s.metrics_df()
+    assert len(runs) == 2 and set(runs["status"]) == {"finished"} and set(runs["updates"]) == {4}
+    assert set(runs["samples"]) == {4 * 16 * 8} and runs["git_commit"].notna().all()
+    assert len(eps) == 2 * 4 and set(eps["outcome"]) <= set(OUTCOMES) and set(eps["checkpoint"]) == {4}
+    assert sorted(metrics.query("name == 'weight/exploration'")["update"]) == [1, 1, 2, 2, 3, 3, 4, 4]
+    assert {"success_rate", "reward/task", "weight/task", "samples"} <= set(metrics["name"])
+    d = here / "runs/toy_push/mc+ws/seed0"
+    assert (d / "config.yaml").exists() and sorted(p.name for p in (d / "checkpoints").iterdir()) == ["model_2.pt", "model_4.pt"]
+    meta = json.loads((d / "run.json").read_text())
+    assert meta["config_hash"] == runs["config_hash"][0] and "git_dirty" in meta
+    assert any(p.name.startswith("events.out.tfevents") for p in (d / "tb").iterdir())
+
+    again = cgx("-c", str(cfg), "run", "--task", "toy_push", "--method", "mc+ws", "--seeds", "2", "--profile", "smoke")
+    assert again.exit_code == 0 and again.output.count("skipped; --force re-runs it") == 2
+    forced = cgx("-c", str(cfg), "run", "--task", "toy_push", "--method", "mc+ws", "--seed-list", "1",
+                 "--profile", "smoke", "--force", "--json")
+    assert forced.exit_code == 0, forced.output
+    with Store("results.sqlite") as s:
+        runs2 = s.runs_df()
+        assert len(runs2) == 2 and len(s.episodes_df()) == 8
+    assert runs2["finished_at"][1] >= runs["finished_at"][1] and runs2["id"].tolist() == runs["id"].tolist()
+
+    status = cgx("-c", str(cfg), "status", "--json")
+    rows = json.loads(status.output)
+    assert [r["status"] for r in rows] == ["finished", "finished"] and rows[0]["eval_episodes"] == 4
+    assert cgx("-c", str(cfg), "ls").exit_code == 0
+    ev = cgx("-c", str(cfg), "eval", "--seed", "0", "--episodes", "6", "--stochastic", "--json")
+    assert ev.exit_code == 0, ev.output
+    (out,) = json.loads(ev.output)
+    assert out["episodes"] == 6 and out["deterministic"] is False and out["checkpoint"] == 4
+    with Store("results.sqlite") as s:
+        assert len(s.episodes_df(deterministic=False)) == 6 and len(s.episodes_df(deterministic=True)) == 8
+    exp = cgx("-c", str(cfg), "db", "export", "--csv", "csv")
+    assert exp.exit_code == 0 and {p.name for p in (here / "csv").iterdir()} == {"runs.csv", "metrics.csv", "episodes.csv"}
+
+
+def test_same_seed_twice_gives_identical_episode_rows(here):
+    cfg = write_config(here, eval_episodes=8)
+    for name in ("a", "b"):
+        res = cgx("-c", str(cfg), "run", "--task", "toy_push", "--method", "ppo", "--seeds", "1", "--profile", "smoke",
+                  "--runs-dir", f"runs-{name}", "--db", f"{name}.sqlite")
+        assert res.exit_code == 0, res.output
+    a, b = _episode_rows(here / "a.sqlite"), _episode_rows(here / "b.sqlite")
+    assert len(a) == 8 and a == b
+    res = cgx("-c", str(cfg), "run", "--task", "toy_push", "--method", "ppo", "--seed-list", "1", "--profile", "smoke",
+              "--runs-dir", "runs-c", "--db", "c.sqlite")
+    assert res.exit_code == 0 and _episode_rows(here / "c.sqlite") != a  # another seed, other rows
+
+
+def test_grid_variants_run_into_their_own_folders(here):
+    cfg = write_config(here, updates=2)
+    res = cgx("-c", str(cfg), "run", "--task", "toy_push", "--method", "mc+ws", "--seeds", "1", "--profile", "smoke",
+              "--set", "method.algorithm.advantage_mix=normalised,raw", "--no-eval")
+    assert res.exit_code == 0, res.output
+    with Store("results.sqlite") as s:
+        runs = s.runs_df(with_config=True)
+        assert len(s.episodes_df()) == 0  # --no-eval
+    assert sorted(runs["variant"]) == ["method.algorithm.advantage_mix=normalised", "method.algorithm.advantage_mix=raw"]
+    mixes = sorted(json.loads(c)["train_cfg"]["algorithm"]["advantage_mix"] for c in runs["config_json"])
+    assert mixes == ["normalised", "raw"]
+    assert (here / "runs/toy_push/mc+ws/method.algorithm.advantage_mix=raw/seed0/checkpoints/model_2.pt").exists()
+
+
+BAD = [
+    ("malformed yaml", ["run", "--task", "toy_push"], "profiles: {smoke: [unclosed\n", "malformed YAML"),
+    ("unknown method", ["run", "--task", "toy_push", "--method", "dqn"], None, "unknown method 'dqn'"),
+    ("unknown task", ["run", "--task", "sofa_lift"], None, "unknown task 'sofa_lift'"),
+    ("bad --set value", ["run", "--task", "toy_push", "--set", "profiles.smoke.updates=many"], None,
+     "profiles.smoke.updates = 'many'"),
+    ("bad --set form", ["run", "--task", "toy_push", "--set", "updates"], None, "expected KEY=VALUE"),
+    ("bad global --set", ["--set", "profiles.smoke.num_envs=0", "run", "--task", "toy_push"], None, "at least 1"),
+    ("unknown learner key", ["run", "--task", "toy_push", "--set", "method.algorithm.nope=1"], None, "nope"),
+    ("unknown profile", ["run", "--task", "toy_push", "--profile", "huge"], None, "no such profile"),
+]
+
+
+@pytest.mark.parametrize("name, args, text, fragment", BAD, ids=[b[0] for b in BAD])
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(here, name, args, text, fragment):
+    cfg = write_config(here)
+    if text is not None:
+        cfg.write_text(text)
+    before = sorted(os.listdir(here))
+    globals_, rest = (args[:2], args[2:]) if args[0] == "--set" else ([], args)
+    res = cgx("-c", str(cfg), *globals_, *rest, "--profile" if "--profile" not in rest else "--seeds",
+              "smoke" if "--profile" not in rest else "1")
+    assert res.exit_code == 2, res.output
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and fragment in lines[0], res.stderr
+    assert sorted(os.listdir(here)) == before  # no store, no runs/
+
+
+def test_status_without_a_store_is_a_clear_error(here):
+    cfg = write_config(here)
+    res = cgx("-c", str(cfg), "status")
+    assert res.exit_code == 2 and "no results store" in res.stderr and not (here / "results.sqlite").exists()

@@ -1,0 +1,123 @@
+"""Sweep expansion: --set grids, named ablations, run identity (hash, folder), validation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from cgx.config import ConfigError, read_yaml
+from cgx.errors import CgxError
+from cgx.experiments.identity import config_hash, run_dir_for, safe_name
+from cgx.experiments.sweep import grid_points, parse_grid, parse_seeds, plan_runs, split_values
+
+ROOT = Path(__file__).resolve().parents[2]
+RAW = read_yaml(ROOT / "experiments.yaml")
+
+
+def _plan(**kw):
+    args = dict(tasks=["box_push"], methods=["mc+ws"], ablations=None, seeds=[0], profile="smoke", grid=[],
+                runs_root="runs")
+    args.update(kw)
+    return plan_runs(RAW, "experiments.yaml", **args)
+
+
+def test_split_values_respects_brackets_and_quotes():
+    assert split_values("5,25,100") == ["5", "25", "100"]
+    assert split_values("[0.1,0.4],[0.6,0.9]") == ["[0.1,0.4]", "[0.6,0.9]"]
+    assert split_values("'a,b',c") == ["'a,b'", "c"]
+
+
+def test_grid_is_the_cartesian_product_with_named_points():
+    grid = parse_grid(["assets.contacts.count=5,25", "method.algorithm.advantage_mix=normalised,raw"])
+    points = grid_points(grid)
+    assert len(points) == 4
+    assert points[0] == ({"assets.contacts.count": 5, "method.algorithm.advantage_mix": "normalised"},
+                         "assets.contacts.count=5,method.algorithm.advantage_mix=normalised")
+    assert grid_points([]) == [({}, "")]
+    with pytest.raises(ConfigError):
+        parse_grid(["no-equals-sign"])
+    with pytest.raises(ConfigError):
+        parse_grid(["a=1,,2"])
+
+
+def test_variants_get_their_own_folder_hash_and_overrides():
+    specs = _plan(grid=["assets.contacts.count=5,25,100"], seeds=[0, 1])
+    assert len(specs) == 6
+    assert {s.variant for s in specs} == {f"assets.contacts.count={n}" for n in (5, 25, 100)}
+    assert len({s.config_hash for s in specs}) == 3  # seeds share a hash; the store keys (hash, seed)
+    s = specs[0]
+    assert s.run_dir == str(Path("runs/box_push/mc+ws/assets.contacts.count=5/seed0"))
+    assert s.config().assets.contacts.count == 5 and s.total_updates == s.config().profiles["smoke"].updates
+
+
+def test_named_ablations_expand_onto_their_method_and_tasks():
+    specs = _plan(tasks=["box_push", "chair_transport"], methods=[], ablations=["adv-raw", "candidates-uniform"])
+    assert sorted(s.key for s in specs) == ["box_push/mc+ws/adv-raw/seed0", "chair_transport/mc+ws/adv-raw/seed0",
+                                            "chair_transport/mc+ws/candidates-uniform/seed0"]
+    uni = [s for s in specs if s.variant == "candidates-uniform"][0]
+    assert uni.config().assets.contacts.source == "uniform"
+    with pytest.raises(CgxError, match="applies to tasks chair_transport"):
+        _plan(tasks=["box_push"], methods=[], ablations=["candidates-uniform"])
+
+
+def test_every_shipped_ablation_expands_to_a_distinct_run():
+    specs = _plan(methods=["mc+ws"], tasks=["chair_transport"], ablations=list(RAW["ablations"]))
+    assert len(specs) == 1 + len(RAW["ablations"])
+    assert len({s.config_hash for s in specs}) == len(specs)
+    by = {s.variant: s for s in specs}
+    assert by["contacts-5"].config().assets.contacts.count == 5
+    assert by["contacts-100"].config().assets.contacts.count == 100
+    sched = by["schedule-early"].train_cfg["algorithm"]["group_schedules"]["exploration"]
+    assert (sched["start"], sched["end"]) == (0.1, 0.4)
+    assert by["adv-raw"].train_cfg["algorithm"]["advantage_mix"] == "raw"
+
+
+def test_learner_overrides_reach_the_train_cfg_and_change_the_hash():
+    (plain,) = _plan()
+    (raw_mix,) = _plan(grid=["method.algorithm.advantage_mix=raw"])
+    assert raw_mix.train_cfg["algorithm"]["advantage_mix"] == "raw"
+    assert plain.train_cfg["algorithm"]["advantage_mix"] == "normalised"
+    assert plain.config_hash != raw_mix.config_hash
+    (again,) = _plan()
+    assert again.config_hash == plain.config_hash  # stable
+
+
+def test_hash_ignores_other_tasks_and_thread_counts_but_not_budgets():
+    (plain,) = _plan()
+    other = dict(RAW, tasks=dict(RAW["tasks"], dishwasher_open=dict(RAW["tasks"]["dishwasher_open"], episode_length_s=3.0)))
+    (same,) = plan_runs(other, "x", tasks=["box_push"], methods=["mc+ws"], ablations=None, seeds=[0],
+                        profile="smoke", grid=[], runs_root="runs")
+    assert same.config_hash == plain.config_hash
+    (threads,) = _plan(grid=["profiles.smoke.torch_threads=2"])
+    assert threads.config_hash != plain.config_hash or threads.variant  # a variant is its own identity
+    (budget,) = _plan(grid=["profiles.smoke.updates=7"])
+    assert budget.config_hash != plain.config_hash and budget.total_updates == 7
+    ident = plain.identity()
+    ident["profile_cfg"] = dict(ident["profile_cfg"])
+    assert config_hash(ident) == plain.config_hash
+    assert "torch_threads" not in ident["profile_cfg"]
+
+
+@pytest.mark.parametrize("kw, fragment", [
+    (dict(tasks=["sofa_lift"]), "unknown task 'sofa_lift'"),
+    (dict(methods=["dqn"]), "unknown method 'dqn'"),
+    (dict(ablations=["nope"]), "unknown ablation 'nope'"),
+    (dict(profile="huge"), "no such profile"),
+    (dict(grid=["profiles.smoke.updates=many"]), "profiles.smoke.updates"),
+    (dict(grid=["method.algorithm.no_such_key=1"]), "no_such_key"),
+])
+def test_bad_selections_are_one_line_errors(kw, fragment):
+    with pytest.raises((ConfigError, CgxError)) as info:
+        _plan(**kw)
+    assert fragment in str(info.value) and "\n" not in str(info.value)
+
+
+def test_seeds_and_names():
+    assert parse_seeds(3, None, 5) == [0, 1, 2]
+    assert parse_seeds(None, "4,7", 5) == [4, 7]
+    assert parse_seeds(None, None, 2) == [0, 1]
+    with pytest.raises(CgxError):
+        parse_seeds(None, "1,x", 5)
+    assert safe_name("a.b=[1,2]") == "a.b=_1,2"
+    assert run_dir_for("r", "t", "mc+ws", "", 3) == Path("r/t/mc+ws/seed3")
