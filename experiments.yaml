@@ -31,6 +31,9 @@ assets:
     dishwasher:
       count: 1
       seed: 3
+      door_stiffness: 15.0      # N m/rad, preloaded spring keeps the door shut (gravity opens it)
+      door_damping: 2.0
+      door_mass: 3.0
   contacts:
     count: 25                   # the paper samples 25 candidates per object
     seed: 0

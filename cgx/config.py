@@ -95,8 +95,10 @@ class IkeaStyleSetConfig:
 class DishwasherSetConfig:
     count: int = 1
     seed: int = 3
-    door_stiffness: float = 2.0
-    door_damping: float = 1.0
+    door_stiffness: float = 15.0  # N m/rad; must beat the door's gravity torque (> ~7.4 for 3 kg)
+    door_damping: float = 2.0  # N m s/rad
+    door_preload: float = 0.2  # rad: springref = -preload keeps the shut door against its limit
+    door_mass: float = 3.0  # kg
     friction: float = 0.8
 
 
@@ -111,6 +113,9 @@ class ContactsConfig:
     friction_coefficient: float = 0.5
     width: Range = (0.01, 0.08)
     free_space: float = 0.03  # m of clearance along the normal (room for the hook)
+    # "grasp": the general candidate algorithm (boxes: visible faces); "uniform": uniform samples
+    # on the visible surface for every object (the paper's naive baseline, for the ablation)
+    source: Literal["grasp", "uniform"] = "grasp"
 
 
 @dataclass

@@ -33,14 +33,18 @@ from cgx.assets.geometry import ObjectSpec, Part
 
 # Scores of proposal kinds. Features a hook can catch (bars, edges, antipodal sections) beat broad
 # faces, which are only good for pushing.
-SCORE_FEATURE = 1.0
-SCORE_ANTIPODAL = 0.9
+SCORE_BAR = 1.0  # a section the hook can wrap: legs, rails, handles
+SCORE_ANTIPODAL = 0.85  # a section of fitting width found on a mesh
+SCORE_EDGE = 0.7  # a plate's thin edge
 SCORE_FACE = 0.35
 
 ON_SURFACE_TOL = 1e-3  # m; the contract's tolerance is 2 mm
 NORMAL_MIN_Z = -0.2  # "not facing the floor": normals at most ~12 degrees below horizontal
 BAR_FRACTIONS = np.linspace(0.1, 0.9, 9)  # along a bar's length
 EDGE_SPACING = 0.03  # m between proposals along a plate edge / face grid
+PART_DECAY = 0.8  # per pick from the same part, in the final selection
+MIN_BAR_LENGTH = 0.08  # m: a bar shorter than this gives the hook nothing to hold
+MIN_SEPARATION = 0.035  # m: selected candidates closer than this only when nothing else is left
 
 
 @dataclass
@@ -49,6 +53,11 @@ class Proposals:
     normals: np.ndarray  # (n, 3) unit, outward
     bodies: np.ndarray  # (n,) str
     scores: np.ndarray  # (n,)
+    groups: np.ndarray | None = None  # (n,) int: the part a proposal came from (-1: mesh samples)
+
+    def __post_init__(self) -> None:
+        if self.groups is None:
+            self.groups = np.full(len(self.points), -1, dtype=np.int64)
 
     @staticmethod
     def empty() -> "Proposals":
@@ -64,10 +73,12 @@ class Proposals:
             np.concatenate([i.normals for i in items]),
             np.concatenate([i.bodies.astype("<U32") for i in items]),
             np.concatenate([i.scores for i in items]),
+            np.concatenate([i.groups for i in items]),
         )
 
     def take(self, mask) -> "Proposals":
-        return Proposals(self.points[mask], self.normals[mask], self.bodies[mask], self.scores[mask])
+        return Proposals(self.points[mask], self.normals[mask], self.bodies[mask], self.scores[mask],
+                         self.groups[mask])
 
 
 def _props(points, normals, body, score) -> Proposals:
@@ -129,12 +140,12 @@ def primitive_proposals(part: Part, body: str, width: tuple[float, float]) -> Pr
         ts = (BAR_FRACTIONS - 0.5) * 2 * h
         pts = part.pos + ts[:, None, None] * ax + r * dirs[None]
         nrm = np.broadcast_to(dirs[None], pts.shape)
-        return _props(pts, nrm, body, SCORE_FEATURE)
+        return _props(pts, nrm, body, SCORE_BAR)
     # box
     d = 2 * np.asarray(part.size)
     order = np.argsort(d, kind="stable")  # small, middle, long
     small, mid, long_ = d[order]
-    if wmin <= mid <= wmax and long_ >= 3 * mid:
+    if wmin <= mid <= wmax and long_ >= max(3 * mid, MIN_BAR_LENGTH):
         # a bar (leg, rail, post): points all around its section at several positions along it
         la = order[2]
         pts, nrm = [], []
@@ -147,18 +158,20 @@ def primitive_proposals(part: Part, body: str, width: tuple[float, float]) -> Pr
                 local[:, axis] = sign * d[axis] / 2
                 pts.append(part.pos + local @ part.rot.T)
                 nrm.append(np.repeat((part.rot @ n)[None], len(local), axis=0))
-        return _props(np.concatenate(pts), np.concatenate(nrm), body, SCORE_FEATURE)
+        return _props(np.concatenate(pts), np.concatenate(nrm), body, SCORE_BAR)
     if wmin <= small <= wmax and mid > wmax:
         # a plate: its thin edges are features; upright broad faces are something to push
         ta = order[0]
         edges = [(a, s) for a in order[1:] for s in (-1, 1)]
         pe, ne = box_face_samples(part, edges, EDGE_SPACING)
-        out = [_props(pe, ne, body, SCORE_FEATURE)]
+        out = [_props(pe, ne, body, SCORE_EDGE)]
         broad_n = part.rot[:, ta]
         if abs(broad_n[2]) < 0.5:
             pf, nf = box_face_samples(part, [(ta, -1), (ta, 1)], 2 * EDGE_SPACING)
             out.append(_props(pf, nf, body, SCORE_FACE))
         return Proposals.concat(out)
+    if small <= wmax:
+        return Proposals.empty()  # a small block (a standoff, a bracket): nothing to aim at
     # a bulky block: its faces, as for boxes
     faces = [(a, s) for a in range(3) for s in (-1, 1)]
     pf, nf = box_face_samples(part, faces, 2 * EDGE_SPACING)
@@ -251,17 +264,27 @@ def outward_bonus(points: np.ndarray, normals: np.ndarray, centre: np.ndarray) -
     return 0.75 + 0.25 * np.clip(np.einsum("ij,ij->i", r, nh), 0.0, 1.0)
 
 
-def weighted_fps(points: np.ndarray, scores: np.ndarray, k: int) -> np.ndarray:
+def weighted_fps(points: np.ndarray, scores: np.ndarray, k: int, groups: np.ndarray | None = None,
+                 decay: float = 1.0, min_sep: float = 0.0) -> np.ndarray:
     """Score-weighted farthest-point sampling: start at the best score, then repeatedly take the
-    point maximising score x distance to the chosen set. Deterministic (ties -> lowest index)."""
+    point maximising score x distance to the chosen set. With ``groups`` and ``decay`` < 1, each
+    pick from a group multiplies that group's scores by ``decay``, so candidates spread over the
+    object's parts (a long door edge does not crowd out its handle). Deterministic."""
     n = len(points)
     if n <= k:
         return np.arange(n)
+    groups = np.zeros(n, dtype=np.int64) if groups is None else np.asarray(groups)
+    _, gid = np.unique(groups, return_inverse=True)
+    weight = np.ones(gid.max() + 1)
     chosen = [int(np.argmax(scores))]
+    weight[gid[chosen[0]]] *= decay
     mind = np.linalg.norm(points - points[chosen[0]], axis=1)
     for _ in range(k - 1):
-        i = int(np.argmax(scores * mind))
+        gain = scores * weight[gid] * mind
+        gain = np.where(mind < min_sep, gain * 1e-6, gain)
+        i = int(np.argmax(gain))
         chosen.append(i)
+        weight[gid[i]] *= decay
         mind = np.minimum(mind, np.linalg.norm(points - points[i], axis=1))
     return np.array(chosen)
 
@@ -282,7 +305,7 @@ def _finish(p: Proposals, spec: ObjectSpec, count: int) -> Candidates:
                          f"(need {count})")
     centre = np.zeros(3)
     scores = p.scores * outward_bonus(p.points, p.normals, centre)
-    idx = weighted_fps(p.points, scores, count)
+    idx = weighted_fps(p.points, scores, count, p.groups, PART_DECAY, MIN_SEPARATION)
     pts = p.points[idx].copy()
     for b in np.unique(p.bodies[idx]):
         sel = p.bodies[idx] == b
@@ -290,23 +313,30 @@ def _finish(p: Proposals, spec: ObjectSpec, count: int) -> Candidates:
     return Candidates(pts, p.normals[idx].copy(), p.bodies[idx].astype(str), scores[idx])
 
 
-def box_candidates(spec: ObjectSpec, mesh, ccfg, seed: int) -> Candidates:
-    """Boxes: uniform samples on the visible faces (sides and top, never the bottom), spread by
-    farthest-point sampling so the 25 cover the faces evenly (as in the paper, after Dadiotis)."""
+def uniform_candidates(spec: ObjectSpec, mesh, ccfg, seed: int) -> Candidates:
+    """Uniform samples on the visible surface (never faces looking at the floor), spread by
+    farthest-point sampling so the candidates cover it evenly. The paper's choice for boxes (after
+    Dadiotis et al.), and its naive baseline for furniture (``contacts.source: uniform``)."""
     rng = np.random.default_rng(seed)
     pts, nrm = surface_samples(mesh, 4000, rng)
     vis = nrm[:, 2] > -0.5
     p = _props(pts[vis], nrm[vis], "object", 1.0)
     keep = (p.points[:, 2] >= ccfg.height_band[0]) & (p.points[:, 2] <= ccfg.height_band[1])
     p = p.take(keep)
+    if len(spec.bodies) > 1:
+        p.bodies = _nearest_body(spec, p.points, [b.name for b in spec.bodies])
+        p = p.take(np.isin(p.bodies, spec.contact_bodies or [b.name for b in spec.bodies]))
     if len(p.points) < ccfg.count:
-        raise ValueError(f"{spec.set}/{spec.name}: box has too little visible surface in the height band")
+        raise ValueError(f"{spec.set}/{spec.name}: too little visible surface in the height band")
     # plain (unweighted) FPS from a random start: even coverage of the faces
     start = int(rng.integers(len(p.points)))
     order = np.r_[start, np.delete(np.arange(len(p.points)), start)]
     q = p.take(order)
     idx = weighted_fps(q.points, np.r_[2.0, np.ones(len(q.points) - 1)], ccfg.count)
-    return Candidates(q.points[idx], q.normals[idx], q.bodies[idx].astype(str), q.scores[idx])
+    pts = q.points[idx].copy()
+    for b in np.unique(q.bodies[idx]):
+        pts[q.bodies[idx] == b] -= spec.body_world_pos(str(b))
+    return Candidates(pts, q.normals[idx], q.bodies[idx].astype(str), q.scores[idx])
 
 
 def object_candidates(spec: ObjectSpec, mesh, ccfg, seed: int, contact_bodies: list[str] | None = None,
@@ -330,6 +360,7 @@ def object_candidates(spec: ObjectSpec, mesh, ccfg, seed: int, contact_bodies: l
             has_mesh |= part.kind == "mesh"
             pp = primitive_proposals(part, b.name, width)
             pp.points = pp.points + off
+            pp.groups = np.full(len(pp.points), len(props), dtype=np.int64)
             props.append(pp)
     if antipodal or (antipodal is None and (has_mesh or not any(len(p.points) for p in props))):
         ap = antipodal_proposals(mesh, bodies[0], ccfg.antipodal_samples, width, ccfg.friction_coefficient, rng)
@@ -338,7 +369,26 @@ def object_candidates(spec: ObjectSpec, mesh, ccfg, seed: int, contact_bodies: l
             ap = ap.take(np.isin(ap.bodies, bodies))
         props.append(ap)
     p = filter_proposals(Proposals.concat(props), mesh, tuple(ccfg.height_band), ccfg.free_space)
+    p.scores = p.scores * hinge_leverage(spec, p)
     return _finish(p, spec, ccfg.count)
+
+
+def hinge_leverage(spec: ObjectSpec, p: Proposals) -> np.ndarray:
+    """For points on hinged bodies: in [0.2, 1], how much a push or pull along the normal turns the
+    joint (the moment arm |((x - o) x n) . axis|, relative to the best). A door's side edges, whose
+    normals run along the hinge, are useless for opening it; its handle and upper panel are not."""
+    out = np.ones(len(p.points))
+    for b in spec.bodies:
+        if not b.joint or b.joint.get("type") != "hinge":
+            continue
+        sel = p.bodies == b.name
+        if not np.any(sel):
+            continue
+        o = spec.body_world_pos(b.name)
+        axis = np.asarray(b.joint["axis"], dtype=float)
+        arm = np.abs(np.cross(p.points[sel] - o, p.normals[sel]) @ axis)
+        out[sel] = 0.2 + 0.8 * arm / max(arm.max(), 1e-9)
+    return out
 
 
 def _nearest_body(spec: ObjectSpec, points: np.ndarray, bodies: list[str]) -> np.ndarray:

@@ -189,8 +189,8 @@ def write_object(spec, folder: Path, ccfg, check: bool = True) -> dict:
         check_mujoco(folder / "object.xml")
 
     seed = contact_seed(ccfg.seed, spec.set, spec.name)
-    if spec.kind == "box":
-        cand = contacts.box_candidates(spec, whole, ccfg, seed)
+    if spec.kind == "box" or ccfg.source == "uniform":
+        cand = contacts.uniform_candidates(spec, whole, ccfg, seed)
     else:
         cand = contacts.object_candidates(spec, whole, ccfg, seed, spec.contact_bodies)
     write_npz(folder / "contacts.npz", points=cand.points.astype(np.float64),

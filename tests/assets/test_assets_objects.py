@@ -42,3 +42,36 @@ def test_box_candidates_on_visible_faces(small_assets):
         top = o.meta["params"]["size_z"]
         # both the top and the sides carry candidates
         assert np.any(np.isclose(o.points[:, 2], top)) and np.any(o.points[:, 2] < top - 0.05)
+
+
+def test_dishwasher_door_hinge_and_candidates(small_assets, available_sets):
+    import mujoco
+
+    if "dishwasher" not in available_sets:
+        pytest.skip("dishwasher generator not in this checkout")
+    _, root = small_assets
+    (o,) = load_set(root, "dishwasher")
+    m = mujoco.MjModel.from_xml_path(str(o.xml_path))
+    d = mujoco.MjData(m)
+    assert m.body("object").jntnum == 0  # the casing is fixed
+    j = m.joint("door_hinge")
+    assert np.allclose(m.jnt_range[j.id], [0.0, np.pi / 2])
+    # a steady opening torque (25 N m ~ 37 N at the handle) opens the door to the horizontal stop
+    dof = m.jnt_dofadr[j.id]
+    for _ in range(600):
+        d.qfrc_applied[dof] = 25.0
+        mujoco.mj_step(m, d)
+    assert d.qpos[m.jnt_qposadr[j.id]] > np.pi / 2 - 0.05
+    # released, the spring closes it again
+    for _ in range(1200):
+        d.qfrc_applied[dof] = 0.0
+        mujoco.mj_step(m, d)
+    assert d.qpos[m.jnt_qposadr[j.id]] < 0.05
+    # candidates: all on the door, on both the handle and the panel's outer face
+    assert set(o.bodies) == {"door"}
+    hg = m.geom("handle")
+    axis_y = m.geom_pos[hg.id]
+    r = m.geom_size[hg.id][0]
+    on_handle = np.hypot(o.points[:, 0] - axis_y[0], o.points[:, 2] - axis_y[2]) < r + 0.002
+    on_face = np.isclose(o.points[:, 0], 0.0, atol=1e-6) & np.isclose(o.normals[:, 0], 1.0)
+    assert on_handle.sum() >= 5 and on_face.sum() >= 5, (on_handle.sum(), on_face.sum())
