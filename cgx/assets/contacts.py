@@ -123,7 +123,7 @@ def primitive_proposals(part: Part, body: str, width: tuple[float, float]) -> Pr
     """Shape-rule proposals for one primitive (points in the part's body frame)."""
     wmin, wmax = width
     if part.kind == "mesh":
-        return Proposals.empty()
+        return mesh_part_proposals(part, body, width)
     if part.kind in ("capsule", "cylinder"):
         r, h = part.size
         if not (wmin <= 2 * r <= wmax) or h < r:
@@ -176,6 +176,31 @@ def primitive_proposals(part: Part, body: str, width: tuple[float, float]) -> Pr
     faces = [(a, s) for a in range(3) for s in (-1, 1)]
     pf, nf = box_face_samples(part, faces, 2 * EDGE_SPACING)
     return _props(pf, nf, body, SCORE_FACE)
+
+
+def mesh_part_proposals(part: Part, body: str, width: tuple[float, float], n: int = 600) -> Proposals:
+    """A convex mesh piece (a generator's non-primitive part, or a convex-decomposition piece of an
+    imported mesh) is fitted with its oriented bounding box and treated by the box rules: a bar
+    gets points on the faces around its long axis, a plate on its rim; bulky pieces get nothing
+    here (antipodal sampling covers them). Samples are on the piece's own hull surface."""
+    import trimesh
+
+    wmin, wmax = width
+    hull = trimesh.convex.convex_hull(part.vertices)
+    to_origin, ext = trimesh.bounds.oriented_bounds(hull)
+    axes = np.linalg.inv(to_origin)[:3, :3]  # columns: OBB axes in the body frame
+    order = np.argsort(ext, kind="stable")
+    small, mid, long_ = ext[order]
+    # evenly spread deterministic samples: a fixed-seed stream per piece size
+    rng = np.random.default_rng(len(hull.vertices))
+    pts, nrm = surface_samples(hull, n, rng)
+    if wmin <= mid <= wmax and long_ >= max(3 * mid, MIN_BAR_LENGTH):
+        keep = np.abs(nrm @ axes[:, order[2]]) < 0.3
+        return _props(pts[keep], nrm[keep], body, SCORE_BAR)
+    if wmin <= small <= wmax and mid > wmax:
+        keep = np.abs(nrm @ axes[:, order[0]]) < 0.3
+        return _props(pts[keep], nrm[keep], body, SCORE_EDGE)
+    return Proposals.empty()
 
 
 # ---------------------------------------------------------------------------------------------

@@ -242,6 +242,9 @@ def union_mesh(parts: list[Part]):
 
     mans = [p.to_manifold() for p in parts]
     man = m3.Manifold.batch_boolean(mans, m3.OpType.Add) if len(mans) > 1 else mans[0]
+    # coplanar overlaps can leave coincident but distinct vertices (slivers); collapsing edges
+    # shorter than 1 um removes them so that the canonical (merged) mesh stays watertight
+    man = man.simplify(1e-6)
     return canonical_mesh(manifold_to_trimesh(man))
 
 
