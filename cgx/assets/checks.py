@@ -67,10 +67,19 @@ def candidate_stats(asset: ObjectAsset, band: tuple[float, float], min_sep: floa
         "unit_normals": bool(np.allclose(np.linalg.norm(n, axis=1), 1.0, atol=1e-6)),
         "min_normal_z": float(n[:, 2].min()),
     }
-    if mesh.is_watertight:
+    # outward, by rays: from 3 mm in front of the point, looking back along -n, the first surface
+    # hit is the point's own (within 3.5 mm) and that triangle faces the same way as the normal
+    from cgx.assets.contacts import first_hits
+
+    dist, face = first_hits(mesh, pts + 0.003 * n, -n)
+    facing = np.einsum("ij,ij->i", np.asarray(mesh.face_normals)[np.maximum(face, 0)], n)
+    ok = (face >= 0) & (dist < 0.0035) & (facing > 0)
+    if mesh.is_watertight and mesh.body_count == 1:
+        # and by inside/outside: just outside along n, just inside against it
         sd_out = trimesh.proximity.signed_distance(mesh, pts + 0.003 * n)  # > 0 inside
         sd_in = trimesh.proximity.signed_distance(mesh, pts - 0.003 * n)
-        out["outward"] = int(np.sum((sd_out < 0) & (sd_in > 0)))
+        ok &= (sd_out < 0) & (sd_in > 0)
+    out["outward"] = int(np.sum(ok))
     dd = np.linalg.norm(pts[:, None] - pts[None], axis=2)
     np.fill_diagonal(dd, np.inf)
     nn = dd.min(axis=1)
