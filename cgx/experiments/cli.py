@@ -301,7 +301,7 @@ def register(app: typer.Typer) -> None:
         _status(ctx, db, task, method, status_, as_json)
 
     app.command("status")(status)
-    app.command("ls", hidden=True)(status)
+    app.command("ls", help="Alias of `cgx status`.")(status)
 
     @db_app.command("export")
     def export(

@@ -125,7 +125,12 @@ def execute(specs: list[RunSpec], db_path: str | Path, *, executor: str = "local
         raise ValueError(f"unknown executor {executor!r} (known: {', '.join(EXECUTORS)})")
     db_path = str(db_path)
     jobs = max(1, int(jobs))
-    limit = threads_per_run(jobs if executor != "slurm" else 1)
+    if executor == "slurm":  # each array task has its own allocation
+        limit = max(1, int((slurm or {}).get("cpus_per_task") or 1))
+    elif executor == "submitit-local":  # submitit's LocalExecutor starts every task at once
+        limit = threads_per_run(len(specs))
+    else:
+        limit = threads_per_run(min(jobs, max(1, len(specs))))
     specs = [cap_threads(s, limit) for s in specs]
     payloads = [s.to_json() for s in specs]
     if not payloads:

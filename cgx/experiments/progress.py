@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from pathlib import Path
 
 from rich.console import Console
@@ -37,11 +38,12 @@ class SweepProgress:
             TextColumn("{task.fields[info]}"), TimeElapsedColumn(),
             console=self.console, redirect_stdout=False, redirect_stderr=False, transient=False,
         )
-        total = sum(int(r["total_updates"]) for r in runs)
+        total = self.total = sum(int(r["total_updates"]) for r in runs)
         self.overall = self.progress.add_task("[bold]all runs", total=total, info=f"{len(runs)} runs")
         self.tasks: dict[int, int] = {}
         self.reported: set[int] = set()
         self._store: Store | None = None
+        self._first: tuple[float, int] | None = None  # (time, updates done) at the first progress seen
 
     def __enter__(self) -> "SweepProgress":
         self.progress.start()
@@ -97,5 +99,12 @@ class SweepProgress:
             if run_id not in self.tasks:
                 self.tasks[run_id] = self.progress.add_task(info["key"], total=total, info=fields)
             self.progress.update(self.tasks[run_id], completed=updates, total=total, info=fields)
+        now = time.monotonic()
+        if self._first is None and done_total > 0:
+            self._first = (now, done_total)
+        eta = None
+        if self._first is not None and done_total > self._first[1]:
+            rate = (done_total - self._first[1]) / (now - self._first[0])
+            eta = (self.total - done_total) / rate
         self.progress.update(self.overall, completed=done_total,
-                             info=f"{finished}/{len(self.runs)} runs done")
+                             info=f"{finished}/{len(self.runs)} runs done  ETA {_fmt_eta(eta)}")

@@ -312,7 +312,10 @@ class Store:
         cols = ", ".join(f"r.{k}" for k in RUN_KEYS) + (", r.config_json" if with_config else "")
         sql = f"""SELECT {cols}, (SELECT m.value FROM metrics m WHERE m.run_id = r.id AND m.name = 'success_rate'
                   ORDER BY m."update" DESC LIMIT 1) AS train_success FROM runs r ORDER BY r.id"""
-        return pd.read_sql_query(sql, self.db.conn)
+        df = pd.read_sql_query(sql, self.db.conn)
+        for col in ("samples_per_s", "train_seconds", "train_success"):
+            df[col] = df[col].astype(float)
+        return df
 
     def metrics_df(self, names: Iterable[str] | None = None, run_ids: Iterable[int] | None = None):
         """Long table: run_id, task, method, variant, seed, profile, update, name, value."""
@@ -331,7 +334,9 @@ class Store:
                   FROM metrics m JOIN runs r ON r.id = m.run_id
                   {"WHERE " + " AND ".join(where) if where else ""}
                   ORDER BY m.run_id, m."update", m.name"""
-        return pd.read_sql_query(sql, self.db.conn, params=args)
+        df = pd.read_sql_query(sql, self.db.conn, params=args)
+        df["value"] = df["value"].astype(float)
+        return df
 
     def episodes_df(self, deterministic: bool | None = None, latest_only: bool = False, expand_extras: bool = True):
         """Episodes joined with run_id, task, method, variant, seed, profile, status.
@@ -354,6 +359,8 @@ class Store:
                   {"WHERE " + " AND ".join(where) if where else ""}
                   ORDER BY e.run_id, e.checkpoint, e.deterministic, e.episode"""
         df = pd.read_sql_query(sql, self.db.conn)
+        for col in ("completion_time", "final_distance", "max_tilt", "displacement"):
+            df[col] = df[col].astype(float)  # NULL (NaN at write) -> NaN, never an object column of None
         if expand_extras and len(df):
             extras = pd.DataFrame([json.loads(x) for x in df["extras_json"]], index=df.index)
             for col in extras.columns:

@@ -1,0 +1,42 @@
+"""The issue's first done-when check on the real MuJoCo task: `cgx run --task box_push --method mc+ws
+--seeds 2 --profile smoke` writes 2 finished runs and their episodes, each outcome one of the five."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cgx.experiments.store import Store
+from cgx.sim.tasks import OUTCOMES
+
+pytest.importorskip("mujoco")
+pytest.importorskip("cgx.sim.tasks.box_push")
+pytest.importorskip("cgx.assets.library")
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_box_push_smoke_sweep_writes_finished_runs_and_valid_outcomes(tmp_path):
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    cgx = [sys.executable, "-m", "cgx", "-c", str(ROOT / "experiments.yaml"),
+           "--set", f"assets.out={tmp_path / 'assets'}"]
+    built = subprocess.run(cgx + ["assets", "build", "--only", "boxes"], cwd=tmp_path, env=env,
+                           capture_output=True, text=True, timeout=300)
+    assert built.returncode == 0, built.stderr
+    res = subprocess.run(cgx + ["run", "--task", "box_push", "--method", "mc+ws", "--seeds", "2", "--profile", "smoke"],
+                         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr + res.stdout
+    with Store(tmp_path / "results.sqlite") as s:
+        runs = s.runs_df()
+        eps = s.episodes_df()
+        metrics = s.metrics_df()
+    assert len(runs) == 2 and set(runs["status"]) == {"finished"} and set(runs["task"]) == {"box_push"}
+    smoke_episodes = 4
+    assert eps.groupby("run_id").size().tolist() == [smoke_episodes, smoke_episodes]
+    assert set(eps["outcome"]) <= set(OUTCOMES)
+    assert ((eps["success"] == 1) == (eps["outcome"] == "success")).all()
+    assert {"reward/task", "reward/exploration", "reward/regularisation", "weight/exploration"} <= set(metrics["name"])

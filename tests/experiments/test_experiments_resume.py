@@ -1,0 +1,133 @@
+"""Interruption and parallelism: kill -9 mid-sweep then re-run; 4 parallel runs; submitit's path."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from cgx.experiments.store import Store
+from cgx.rl.methods import group_weights
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def write_config(tmp_path: Path, **smoke) -> Path:
+    raw = yaml.safe_load((ROOT / "experiments.yaml").read_text())
+    raw["tasks"]["toy_push"] = {"sets": [], "episode_length_s": 2.0, "goal_radius": 1.0}
+    raw["profiles"]["smoke"].update(smoke)
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump(raw, sort_keys=False))
+    return path
+
+
+def cgx_cmd(cfg: Path, *args: str) -> list[str]:
+    return [sys.executable, "-m", "cgx", "-c", str(cfg), *args]
+
+
+def _env():
+    return dict(os.environ, OMP_NUM_THREADS="1")
+
+
+def _updates(db: Path, seed: int) -> int:
+    if not db.exists():
+        return 0
+    try:
+        with Store(db) as s:
+            rows = s.select_runs(seed=[seed])
+    except Exception:  # noqa: BLE001 - the schema may not exist yet
+        return 0
+    return int(rows[0]["updates"]) if rows else 0
+
+
+def test_sigkill_mid_sweep_then_rerun_finishes_every_run_exactly_once(tmp_path):
+    total = 60
+    cfg = write_config(tmp_path, updates=total, save_interval=5, num_envs=32)
+    db = tmp_path / "results.sqlite"
+    cmd = cgx_cmd(cfg, "run", "--task", "toy_push", "--method", "mc+ws", "--seeds", "2", "--profile", "smoke")
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=_env(), start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while _updates(db, 0) < 12:
+        assert proc.poll() is None, proc.stderr.read().decode()
+        assert time.time() < deadline, "the sweep did not reach update 12"
+        time.sleep(0.01)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    with Store(db) as s:
+        (killed,) = s.select_runs(seed=[0])
+        assert killed["status"] == "running" and 12 <= killed["updates"] < total
+        (waiting,) = s.select_runs(seed=[1])  # registered up front, never started
+        assert waiting["status"] == "pending" and waiting["updates"] == 0
+    from cgx.experiments.cli import status_rows
+
+    with Store(db) as s:
+        assert status_rows(s)[0]["shown_status"] == "interrupted"
+    ckpts = sorted(int(p.stem.split("_")[1]) for p in (tmp_path / "runs/toy_push/mc+ws/seed0/checkpoints").glob("model_*.pt"))
+    assert ckpts and ckpts[-1] <= killed["updates"]
+
+    again = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    with Store(db) as s:
+        runs = s.runs_df()
+        metrics = s.metrics_df()
+        eps = s.episodes_df()
+    assert len(runs) == 2 and runs["status"].tolist() == ["finished", "finished"]
+    assert runs["updates"].tolist() == [total, total]
+    r0 = runs.iloc[0]
+    assert r0["resumes"] == 1 and r0["resumed_from"] == ckpts[-1] > 0
+    assert runs.iloc[1]["resumes"] == 0
+    for run_id in runs["id"]:
+        m = metrics[(metrics.run_id == run_id) & (metrics.name == "weight/exploration")]
+        assert sorted(m["update"]) == list(range(1, total + 1))  # every update once, none twice
+        # the schedule follows the algorithm's own counter, which the checkpoint carried over
+        expected = [group_weights("mc+ws", u - 1, total)[1] for u in sorted(m["update"])]
+        assert m.sort_values("update")["value"].tolist() == pytest.approx(expected, abs=1e-6)
+    assert not metrics.duplicated(["run_id", "update", "name"]).any()
+    assert len(eps) == 2 * 4 and not eps.duplicated(["run_id", "checkpoint", "episode", "deterministic"]).any()
+    log = (tmp_path / "runs/toy_push/mc+ws/seed0/train.log").read_text()
+    assert f"resume from update {ckpts[-1]}" in log
+
+
+def test_four_parallel_runs_write_every_row(tmp_path):
+    cfg = write_config(tmp_path, updates=6, save_interval=3)
+    res = subprocess.run(cgx_cmd(cfg, "run", "--task", "toy_push", "--method", "mc", "--seeds", "4", "--profile",
+                                 "smoke", "--jobs", "4", "--json"),
+                         cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    summary = json.loads(res.stdout[res.stdout.index("{"):])
+    assert summary["trained"] == 4 and summary["failed"] == 0
+    with Store(tmp_path / "results.sqlite") as s:
+        runs = s.runs_df()
+        metrics = s.metrics_df()
+        eps = s.episodes_df()
+    assert sorted(runs["seed"]) == [0, 1, 2, 3] and set(runs["status"]) == {"finished"}
+    per_run = metrics.groupby("run_id")["update"].nunique()
+    assert per_run.tolist() == [6, 6, 6, 6]
+    names = metrics.groupby("run_id")["name"].nunique()
+    assert names.min() == names.max()  # no run lost a metric
+    assert eps.groupby("run_id").size().tolist() == [4, 4, 4, 4]
+    # on this machine's cores, 4 runs get threads split between them
+    used = yaml.safe_load((tmp_path / "runs/toy_push/mc/seed0/config.yaml").read_text())
+    assert used["config"]["profiles"]["smoke"]["torch_threads"] == max(1, len(os.sched_getaffinity(0)) // 4)
+
+
+@pytest.mark.parametrize("executor", ["submitit-local", "submitit-debug"])
+def test_submitit_executor_path_completes_a_run(tmp_path, executor):
+    cfg = write_config(tmp_path, updates=2, save_interval=1)
+    res = subprocess.run(cgx_cmd(cfg, "run", "--task", "toy_push", "--method", "ppo+ws", "--seeds", "1", "--profile",
+                                 "smoke", "--executor", executor),
+                         cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr + res.stdout
+    with Store(tmp_path / "results.sqlite") as s:
+        (run,) = s.select_runs()
+        assert run["status"] == "finished" and run["updates"] == 2
+        assert len(s.episodes_df()) == 4
+    assert (tmp_path / "runs/.submitit").is_dir()
