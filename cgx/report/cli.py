@@ -212,5 +212,84 @@ def all_cmd(
     run()
 
 
+def play_cmd(
+    ctx: typer.Context,
+    run: str = typer.Argument(..., help="Run id in the store (see `cgx status`) or a run folder."),
+    db: Optional[Path] = DB,
+    checkpoint: Optional[int] = typer.Option(None, "--checkpoint", help="Checkpoint (updates done; default: the newest)."),
+    episodes: int = typer.Option(1, "--episodes", min=1, help="Episodes to roll out."),
+    video: Optional[Path] = typer.Option(None, "--video", help="Write the rollout to FILE.gif or FILE.mp4."),
+    fps: float = typer.Option(25.0, "--fps", min=1.0, help="Video frames per second (every k-th control step)."),
+    width: int = typer.Option(640, "--width", min=16),
+    height: int = typer.Option(480, "--height", min=16),
+    stochastic: bool = typer.Option(False, "--stochastic", help="Sample actions instead of the mean action."),
+    seed: Optional[int] = typer.Option(None, "--seed", help="Env seed (default: the run's seed + evaluation.seed_offset)."),
+    assets: Optional[Path] = typer.Option(None, "--assets", help="Assets folder (default: the run's assets.out)."),
+    episode_length: Optional[float] = typer.Option(None, "--episode-length", help="Episode length (s) override."),
+    export: Optional[Path] = typer.Option(None, "--export", help="Also export the policy to DIR/policy.pt (TorchScript) and DIR/policy.onnx."),
+) -> None:
+    """Roll out a trained checkpoint, render it offscreen (MUJOCO_GL=egl or osmesa) to a video, and/or export the policy to TorchScript and ONNX."""
+    from cgx.console import user_errors
+
+    @user_errors
+    def go() -> None:
+        from cgx.console import console, err_console
+        from cgx.errors import CgxError
+        from cgx.report import playback
+
+        if video is None and export is None:
+            raise CgxError("nothing to do: give --video FILE.gif|.mp4 and/or --export DIR")
+        if video is not None:
+            playback.check_video_path(video)
+            backend = playback.select_gl_backend()  # before mujoco is imported
+            err_console.print(f"rendering with MUJOCO_GL={backend}", highlight=False, soft_wrap=True)
+        db_ = db or Path(_paths(ctx, None, Path("."))[0])
+        handle = playback.open_run(run, db_)
+        import torch
+
+        torch.set_num_threads(1)
+        cfg = handle.config()
+        env_seed = seed if seed is not None else handle.seed + cfg.evaluation.seed_offset
+        kwargs = {}
+        if assets is not None:
+            kwargs["assets_root"] = assets
+        if episode_length is not None:
+            kwargs["episode_length_s"] = episode_length
+        torch.manual_seed(env_seed)
+        env, policy, k = playback.load_env_and_policy(handle, checkpoint, 1, env_seed, kwargs)
+        console.print(f"{handle.label}: {handle.task} {handle.method}{(' [' + handle.variant + ']') if handle.variant else ''} "
+                      f"seed {handle.seed}, checkpoint {k}", highlight=False, soft_wrap=True)
+        if video is not None:
+            from rich.progress import Progress
+
+            total = episodes * int(env.max_episode_length)
+            with Progress(console=err_console, transient=True) as bar:
+                task = bar.add_task("rolling out", total=total)
+                summary = playback.play(env, policy, video=video, episodes=episodes, fps=fps, width=width,
+                                        height=height, deterministic=not stochastic,
+                                        progress=lambda step: bar.update(task, completed=min(step, total)))
+            for i, e in enumerate(summary["episodes"]):
+                console.print(f"episode {i}: {e.get('outcome', '?')} after {e['steps']} steps", highlight=False, soft_wrap=True)
+            console.print(f"video: {summary['video']} ({summary['frames']} frames at {summary['fps']:g} fps)",
+                          highlight=False, soft_wrap=True)
+        if export is not None:
+            from cgx.report.export import export_policy, roundtrip_error
+
+            paths = export_policy(policy, export)
+            obs = playback.sample_observations(env, policy, 50)
+            err = roundtrip_error(policy, paths, obs)
+            worst = max(err.values())
+            if worst > 1e-4:
+                raise CgxError(f"exported policy disagrees with the checkpoint (max |action diff| {worst:.2e})")
+            console.print(f"exported: {paths['torchscript']}, {paths['onnx']} (max |action diff| over 50 steps: "
+                          f"TorchScript {err['torchscript']:.1e}, ONNX {err['onnx']:.1e})", highlight=False, soft_wrap=True)
+        close = getattr(env, "close", None)
+        if callable(close):
+            close()
+
+    go()
+
+
 def register(app: typer.Typer) -> None:
     app.add_typer(report_app, name="report")
+    app.command("play")(play_cmd)
