@@ -22,7 +22,7 @@ def register(app: typer.Typer) -> None:
 
         lo, hi = info["window"]["fraction_of_run"]
         table = Table(title="cgx methods", show_lines=False)
-        for col in ("method", "critic heads", "task", "exploration", "regularisation", "description"):
+        for col in ("method", "critic heads", "task", "exploration", "regularisation"):
             table.add_column(col)
         for name, p in info["presets"].items():
             cells = []
@@ -34,8 +34,10 @@ def register(app: typer.Typer) -> None:
                     cells.append(f"{spec['value']:g}")
                 else:
                     cells.append(f"{spec['from']:g} -> {spec['to']:g}")
-            table.add_row(name, ", ".join(p["critic_heads"]), *cells, p["description"])
+            table.add_row(name, ", ".join(p["critic_heads"]), *cells)
         console.print(table)
+        for name, p in info["presets"].items():
+            console.print(f"  [bold]{name}[/]: {p['description']}", highlight=False)
         w = info["window"]
         console.print(
             f"schedule window: linear between {lo:.3g} and {hi:.3g} of the run's updates "

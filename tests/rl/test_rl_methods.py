@@ -1,0 +1,54 @@
+"""build_train_cfg: the complete rsl_rl train_cfg of every preset under a profile."""
+
+import json
+
+import pytest
+
+from cgx.config import ProfileConfig, default_config
+from cgx.errors import CgxError
+from cgx.rl import schedules
+from cgx.rl.methods import PRESETS, build_train_cfg
+
+
+@pytest.mark.parametrize("method", list(PRESETS))
+def test_every_preset_builds_json_data_with_the_paper_ppo_numbers(method):
+    cfg = build_train_cfg(method, ProfileConfig(updates=600))
+    json.dumps(cfg)  # plain data: saved with the run and hashed
+    alg = cfg["algorithm"]
+    assert alg["class_name"] == "cgx.rl.multi_critic:MultiCriticPPO"
+    assert (alg["learning_rate"], alg["gamma"], alg["lam"], alg["clip_param"], alg["desired_kl"]) == (1e-4, 0.99, 0.95, 0.2, 0.01)
+    assert (alg["schedule"], alg["num_learning_epochs"], alg["num_mini_batches"]) == ("adaptive", 5, 4)
+    assert alg["total_updates"] == 600 and cfg["max_iterations"] == 600
+    assert alg["multi_critic"] == method.startswith("mc")
+    assert cfg["obs_groups"] == {"actor": ["policy"], "critic": ["critic"]}
+    assert cfg["actor"]["class_name"] == "rsl_rl.models:MLPModel" and "distribution_cfg" in cfg["actor"]
+    assert "distribution_cfg" not in cfg["critic"]
+
+
+def test_paper_profile_window_and_lstm_network():
+    paper = default_config().profiles["paper"]
+    cfg = build_train_cfg("mc+ws", paper)
+    spec = cfg["algorithm"]["group_schedules"]["exploration"]
+    assert schedules.window_in_updates(spec, cfg["algorithm"]["total_updates"]) == (5000.0, 10000.0)
+    for part in ("actor", "critic"):
+        net = cfg[part]
+        assert net["class_name"] == "rsl_rl.models:RNNModel" and net["rnn_type"] == "lstm"
+        assert net["rnn_hidden_dim"] == 256 and net["hidden_dims"] == [256, 128, 64] and net["activation"] == "elu"
+    assert cfg["num_steps_per_env"] == 24
+
+
+def test_overrides_are_checked_keys():
+    cfg = build_train_cfg("mc+ws", ProfileConfig(), {"algorithm.advantage_mix": "raw",
+                                                       "algorithm.group_schedules.exploration.to": 0.05})
+    assert cfg["algorithm"]["advantage_mix"] == "raw"
+    assert cfg["algorithm"]["group_schedules"]["exploration"]["to"] == 0.05
+    # Presets are not mutated by overrides.
+    assert PRESETS["mc+ws"].schedules["exploration"]["to"] == 0.01
+    with pytest.raises(CgxError, match="no key 'advantage_mixx'"):
+        build_train_cfg("mc+ws", ProfileConfig(), {"algorithm.advantage_mixx": "raw"})
+    with pytest.raises(CgxError, match="advantage_mix"):
+        build_train_cfg("mc+ws", ProfileConfig(), {"algorithm.advantage_mix": "median"})
+    with pytest.raises(CgxError, match="kind"):
+        build_train_cfg("mc", ProfileConfig(), {"algorithm.group_schedules.task": {"kind": "cosine"}})
+    with pytest.raises(CgxError, match="unknown method"):
+        build_train_cfg("dqn", ProfileConfig())
