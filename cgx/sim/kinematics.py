@@ -1,0 +1,173 @@
+"""Batched rigid-body maths in torch: quaternions, yaw frames, the arm's forward kinematics.
+
+Why compute kinematics here rather than read MuJoCo sensors: ``mujoco.rollout`` records sensor data
+computed at the start of each physics step (one substep behind the returned state), and a reset env
+has no sensor data at all until it is stepped. Forward kinematics of the robot's serial chain from the
+state itself is exact for both, and cheap when batched over all envs.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import torch
+
+
+def quat_to_mat(q: torch.Tensor) -> torch.Tensor:
+    """(..., 4) unit quaternions (w, x, y, z) -> (..., 3, 3) rotation matrices."""
+    q = q / q.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+    w, x, y, z = q.unbind(-1)
+    r = torch.stack(
+        [
+            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
+        ],
+        dim=-1,
+    )
+    return r.reshape(*q.shape[:-1], 3, 3)
+
+
+def axis_angle_mat(axis: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:
+    """Rotation about a fixed unit ``axis`` (3,) by ``angle`` (N,) -> (N, 3, 3) (Rodrigues)."""
+    k = axis / axis.norm()
+    kx = torch.tensor([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]], dtype=angle.dtype)
+    s, c = torch.sin(angle)[:, None, None], torch.cos(angle)[:, None, None]
+    eye = torch.eye(3, dtype=angle.dtype)
+    return eye + s * kx + (1 - c) * (kx @ kx)
+
+
+def yaw_mat(yaw: torch.Tensor) -> torch.Tensor:
+    """(N,) yaw -> (N, 3, 3) rotation about world z."""
+    c, s = torch.cos(yaw), torch.sin(yaw)
+    z, o = torch.zeros_like(yaw), torch.ones_like(yaw)
+    return torch.stack([c, -s, z, s, c, z, z, z, o], dim=-1).reshape(-1, 3, 3)
+
+
+def world_to_base(v: torch.Tensor, yaw: torch.Tensor, cs: tuple[torch.Tensor, torch.Tensor] | None = None) -> torch.Tensor:
+    """Rotate world-frame vectors (N, 3) into the (yaw-only) base frame (``cs``: cached cos/sin of yaw)."""
+    c, s = cs if cs is not None else (torch.cos(yaw), torch.sin(yaw))
+    x, y = v[:, 0], v[:, 1]
+    return torch.stack([c * x + s * y, -s * x + c * y, v[:, 2]], dim=1)
+
+
+def tilt_deg(quat: torch.Tensor) -> torch.Tensor:
+    """Angle (deg) between a body's z axis and world z, from its quaternion (N, 4)."""
+    w, x, y, _ = quat.unbind(-1)
+    n = (quat * quat).sum(-1).clamp_min(1e-12)
+    zz = 1 - 2 * (x * x + y * y) / n
+    return torch.rad2deg(torch.arccos(zz.clamp(-1.0, 1.0)))
+
+
+class SerialChain:
+    """Forward kinematics of a chain of bodies with one hinge each, parameters read from a model.
+
+    ``bodies`` are the chain's body names from the first child of the root body to the last; each
+    body's single hinge joint must sit at its origin (true for cgx's arm). ``site`` is a site on the
+    last body. The chain's root frame is given per call (position (N, 3), rotation (N, 3, 3)).
+    Rodrigues' matrices K and K^2 of every axis are precomputed: a call is ~20 batched tensor ops.
+    """
+
+    def __init__(self, model: mujoco.MjModel, bodies: tuple[str, ...], site: str, dtype=torch.float64):
+        self.offsets, self.rots, self.k1, self.k2 = [], [], [], []
+        eye = torch.eye(3, dtype=dtype)
+        for name in bodies:
+            bid = model.body(name).id
+            jid = model.body_jntadr[bid]
+            if model.body_jntnum[bid] != 1 or model.jnt_type[jid] != mujoco.mjtJoint.mjJNT_HINGE:
+                raise ValueError(f"body {name!r} must have exactly one hinge")
+            if np.abs(model.jnt_pos[jid]).max() > 1e-12:
+                raise ValueError(f"hinge of {name!r} must be at the body origin")
+            self.offsets.append(torch.tensor(model.body_pos[bid], dtype=dtype))
+            r0 = quat_to_mat(torch.tensor(model.body_quat[bid], dtype=dtype))
+            self.rots.append(None if torch.allclose(r0, eye) else r0)
+            k = torch.tensor(model.jnt_axis[jid], dtype=dtype)
+            k = k / k.norm()
+            kx = torch.tensor([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]], dtype=dtype)
+            self.k1.append(kx)
+            self.k2.append(kx @ kx)
+        sid = model.site(site).id
+        self.site_pos = torch.tensor(model.site_pos[sid], dtype=dtype)
+        self.eye = eye
+
+    def site_position(self, root_pos: torch.Tensor, root_rot: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
+        """World position (N, 3) of the site for joint angles ``q`` (N, len(bodies))."""
+        s, c1 = torch.sin(q)[:, :, None, None], (1 - torch.cos(q))[:, :, None, None]
+        pos, rot = root_pos, root_rot
+        for k, (off, r0) in enumerate(zip(self.offsets, self.rots)):
+            pos = pos + rot @ off
+            if r0 is not None:
+                rot = rot @ r0
+            rot = rot @ (self.eye + s[:, k] * self.k1[k] + c1[:, k] * self.k2[k])
+        return pos + rot @ self.site_pos
+
+
+def quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+    """Rotate vectors v (N, 3) by unit quaternions q (N, 4) (w, x, y, z); elementwise, no bmm."""
+    w, u = q[:, :1], q[:, 1:]
+    t = 2.0 * torch.linalg.cross(u, v, dim=1)
+    return v + w * t + torch.linalg.cross(u, t, dim=1)
+
+
+def rotate_about(axis: torch.Tensor, angle: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+    """Rodrigues: rotate v (N, 3) about unit axes (N, 3) by angles (N,), elementwise."""
+    c, s = torch.cos(angle)[:, None], torch.sin(angle)[:, None]
+    kv = (axis * v).sum(dim=1, keepdim=True)
+    return v * c + torch.linalg.cross(axis, v, dim=1) * s + axis * kv * (1 - c)
+
+
+def quat_axes_xy(q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """First two columns (body x and y axes in world) of the rotation of quaternions q (N, 4)."""
+    w, x, y, z = q.unbind(-1)
+    c0 = torch.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)], dim=1)
+    c1 = torch.stack([2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x)], dim=1)
+    return c0, c1
+
+
+class ArmFK:
+    """Closed-form forward kinematics of cgx's arm (robot.py's geometry) to the hook site ``ee``.
+
+    Why closed form: batched 3x3 matrix products cost ~14 us each in torch at N = 256, while this is
+    ~50 elementwise ops. The chain is yaw(base) * Rz(q1) * Ry(q2) * Ry(q3) * Rx(q4) * Ry(q5) * Rx(q6)
+    with link offsets along x; tests check it against MuJoCo's own kinematics.
+    """
+
+    def __init__(self, model: mujoco.MjModel):
+        bp = lambda name: model.body_pos[model.body(name).id]  # noqa: E731
+        self.mount = [float(v) for v in bp("arm_link1")]
+        self.sh = float(bp("arm_link2")[2])
+        self.l1 = float(bp("arm_link3")[0])
+        self.lf = float(bp("arm_link4")[0] + bp("arm_link5")[0])
+        self.l5 = float(bp("ee")[0])
+        sp = model.site_pos[model.site("ee").id]
+        self.sx, self.sz = float(sp[0]), float(sp[2])
+        if abs(sp[1]) > 1e-12:
+            raise ValueError("ArmFK assumes the ee site in the arm's plane (y = 0)")
+
+    def site_position(self, base_pos: torch.Tensor, yaw: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
+        qt = q.T.contiguous()  # rows are contiguous: cheaper elementwise ops below
+        c, s = torch.cos(qt), torch.sin(qt)
+        a = qt[1]
+        b = qt[1] + qt[2]
+        ca, sa, cb, sb = torch.cos(a), torch.sin(a), torch.cos(b), torch.sin(b)
+        # v = (l5 + sx, -sz s6, sz c6) in the link-5 frame; u = Ry(q5) v; w = Rx(q4) u
+        vx = self.l5 + self.sx
+        vy = -self.sz * s[5]
+        vz = self.sz * c[5]
+        ux = c[4] * vx + s[4] * vz
+        uz = -s[4] * vx + c[4] * vz
+        wx = ux + self.lf
+        wy = c[3] * vy - s[3] * uz
+        wz = s[3] * vy + c[3] * uz
+        # planar (shoulder-yaw frame): Ry(b) w + Ry(a) (l1, 0, 0)
+        px = cb * wx + sb * wz + self.l1 * ca
+        py = wy
+        pz = -sb * wx + cb * wz - self.l1 * sa
+        cy, sy = torch.cos(yaw), torch.sin(yaw)
+        psi = yaw + qt[0]
+        cp, spsi = torch.cos(psi), torch.sin(psi)
+        m = self.mount
+        x = base_pos[:, 0] + cy * m[0] - sy * m[1] + cp * px - spsi * py
+        y = base_pos[:, 1] + sy * m[0] + cy * m[1] + spsi * px + cp * py
+        z = base_pos[:, 2] + m[2] + self.sh + pz
+        return torch.stack([x, y, z], dim=1)

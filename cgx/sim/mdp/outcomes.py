@@ -1,0 +1,30 @@
+"""Outcome of a finished episode: one class from ``cgx.sim.tasks.OUTCOMES``, by precedence.
+
+Precedence (first that applies wins), written once here:
+
+1. ``success``: the object (tracked point) ends the episode within ``success_radius`` (0.2 m) of the
+   goal. Success is judged at the episode's end -- the episode is NOT terminated on entering the
+   goal radius, so the policy must also stop the object there. The completion time is the first
+   entry into the radius.
+2. ``collision``: the base touched the object (this ends the episode at once).
+3. ``tipover``: the object tilted more than 35 degrees at some point (this ends the episode at once).
+4. ``missed_contact``: the object moved less than 0.2 m from where it started.
+5. ``timeout``: none of the above when the time ran out.
+"""
+
+from __future__ import annotations
+
+import torch
+
+SUCCESS, COLLISION, TIPOVER, MISSED_CONTACT, TIMEOUT = range(5)
+
+
+def classify(final_distance: torch.Tensor, collided: torch.Tensor, tipped: torch.Tensor, displacement: torch.Tensor,
+             success_radius: float = 0.2, min_displacement: float = 0.2) -> torch.Tensor:
+    """(E,) outcome indices into OUTCOMES for E finished episodes."""
+    out = torch.full(final_distance.shape, TIMEOUT, dtype=torch.long, device=final_distance.device)
+    out = torch.where(displacement < min_displacement, torch.full_like(out, MISSED_CONTACT), out)
+    out = torch.where(tipped, torch.full_like(out, TIPOVER), out)
+    out = torch.where(collided, torch.full_like(out, COLLISION), out)
+    out = torch.where(final_distance < success_radius, torch.full_like(out, SUCCESS), out)
+    return out

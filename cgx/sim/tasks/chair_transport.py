@@ -1,0 +1,25 @@
+"""Chair transport: push, pull or drag a chair (procedural + IKEA-style sets) to a 2-D goal.
+
+The same reward terms and weights as box pushing (see box_push.py for the kernels and why); chairs
+tip over, so ``tipover`` (tilt > 35 degrees) ends the episode. Which asset sets form the training
+set comes from ``tasks.chair_transport.sets`` in experiments.yaml (paper: 100 procedural + 15 IKEA).
+"""
+
+from __future__ import annotations
+
+from cgx.sim.tasks.box_push import reward_terms
+from cgx.sim.vec_env import TaskSpec
+
+
+def task_spec(cfg=None) -> TaskSpec:
+    spec = TaskSpec(name="chair_transport", rewards=reward_terms())
+    if cfg is not None:
+        spec.episode_length_s, spec.goal_radius = cfg.episode_length_s, cfg.goal_radius
+    return spec
+
+
+def make_env(config, num_envs: int, seed: int, device: str = "cpu", **kw):
+    from cgx.sim.tasks._common import build_env
+
+    return build_env("chair_transport", task_spec, config, num_envs, seed, device,
+                     default_sets=["chairs-procedural", "chairs-ikea-style"], **kw)

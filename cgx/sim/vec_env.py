@@ -1,0 +1,565 @@
+"""The vectorised MuJoCo env: an rsl_rl ``VecEnv`` over N envs with reward groups and outcomes.
+
+How a control step runs (``step``), and why it is fast on a CPU:
+
+1. The 10-D action is clipped and scaled to actuator controls (:func:`cgx.sim.robot.scale_actions`),
+   written into a preallocated control buffer, the same control for the 4 substeps.
+2. One ``mujoco.rollout`` call per *structure group* steps those envs 4 physics substeps on a
+   reused thread pool (``Rollout(nthread=...)``, GIL released), reading initial states from and
+   writing states and sensor data into preallocated numpy buffers -- contiguous row slices, no
+   copies. Envs are laid out so every group of structurally identical models is one contiguous
+   slice (models in one rollout call must be structurally identical; MuJoCo does not check).
+3. Everything else -- kinematics, observations, rewards, terminations, outcomes, resets -- is
+   batched torch over all envs, on views of the same buffers.
+
+Contract (see cgx/sim/tasks/__init__.py): ``group_names``, ``set_group_weights``,
+``extras["reward_groups"]`` (N, 3), ``extras["time_outs"]``, ``extras["log"]``, and
+``extras["episodes"]`` (one entry per finished episode; outcome precedence in cgx.sim.mdp.outcomes).
+
+Episode ends: ``collision`` and ``tipover`` terminate at once; the time limit truncates
+(``time_outs``). Success does not terminate: it is judged at the end (see mdp/outcomes.py).
+A physics failure (NaN, MuJoCo's own instability reset, or exploding velocities) resets that env
+only, is counted in ``extras["log"]["Physics/resets"]``, is flagged as a time-out (the learner
+bootstraps; the failure is the simulator's, not a terminal state) and is not reported as an episode.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import mujoco
+import numpy as np
+import torch
+from mujoco import rollout as mj_rollout
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from cgx.sim import robot as R
+from cgx.sim import scene as S
+from cgx.sim.kinematics import ArmFK, quat_rotate, rotate_about, tilt_deg
+from cgx.sim.mdp import events, observations, outcomes, terminations
+
+GROUP_NAMES = ("task", "exploration", "regularisation")
+DEFAULT_GROUP_WEIGHTS = (0.75, 0.1, 0.15)  # the paper's initial weights (cgx.rl schedules them)
+
+
+@dataclass
+class RewardTerm:
+    name: str
+    func: Callable[..., torch.Tensor]
+    weight: float
+    group: str
+    params: dict = field(default_factory=dict)
+
+
+@dataclass
+class TaskSpec:
+    """What a task file defines: reward terms and groups, ranges, outcome thresholds."""
+
+    name: str
+    rewards: list[RewardTerm]
+    episode_length_s: float = 20.0
+    goal_radius: float = 2.0
+    success_radius: float = 0.2
+    min_displacement: float = 0.2
+    max_tilt_deg: float = 35.0
+    terminate_on_tipover: bool = True
+    friction_range: tuple[float, float] = (0.2, 1.5)
+    mass_range: tuple[float, float] = (2.0, 4.0)
+    base_mass_delta: float = 5.0
+    robot_clearance: float = 0.9  # base centre >= object radius + this from the object centre
+    robot_spread: float = 0.5
+    robot_yaw_noise: float = 0.6
+    arm_noise: float = 0.1
+    random_object_yaw: bool = True
+    joint_limit_fraction: bool = False  # record the fraction of arm joints near a limit (dishwasher)
+    floor_friction: float = 0.1  # contact friction is the max of the pair: keep the floor's below the object's
+
+
+@dataclass
+class ObjectVariant:
+    """One object the env can hold: its MJCF and its contact candidates (from cgx.assets)."""
+
+    name: str
+    xml_path: Path
+    points: np.ndarray  # (K, 3) in the frame of the body named in ``bodies``
+    bodies: np.ndarray  # (K,) "object" or "door"
+    radius: float  # xy footprint radius about the object origin (spawn clearance)
+
+    @classmethod
+    def from_asset(cls, a: Any) -> "ObjectVariant":
+        bbox = np.asarray(a.meta.get("bbox", [[-0.3, -0.3, 0], [0.3, 0.3, 0.5]]), dtype=float)
+        radius = float(np.max(np.linalg.norm(np.abs(bbox[:, :2]).max(axis=0, keepdims=True), axis=1)))
+        return cls(a.name, Path(a.xml_path), np.asarray(a.points, float), np.asarray(a.bodies).astype(str), radius)
+
+
+class CgxVecEnv(VecEnv):
+    """N mobile manipulators, each with its own object model copy, stepped in structure groups."""
+
+    group_names = GROUP_NAMES
+
+    def __init__(self, spec: TaskSpec, objects: list[ObjectVariant], num_envs: int, seed: int = 0,
+                 device: str = "cpu", sim_threads: int = 1, params: R.RobotParams = R.DEFAULT_PARAMS,
+                 episode_length_s: float | None = None):
+        if not objects:
+            raise ValueError("no objects")
+        self.spec, self.params, self.objects = spec, params, objects
+        self.num_envs, self.num_actions = int(num_envs), R.NUM_ACTIONS
+        self.device = device
+        self.cfg = {"task": spec.name, "objects": [o.name for o in objects]}
+        self.dt = S.CONTROL_DT
+        self.episode_length_s = float(episode_length_s or spec.episode_length_s)
+        self.max_episode_length = int(round(self.episode_length_s / self.dt))
+        self.gen = torch.Generator().manual_seed(int(seed))
+        N = self.num_envs
+
+        # --- compile one model per object variant; lay envs out by (structure group, variant) ---
+        base_models = [S.compile_scene(o.xml_path, params) for o in objects]
+        infos = [S.scene_info(m) for m in base_models]
+        kinds = {i.kind for i in infos}
+        if len(kinds) != 1 or len({i.nstate for i in infos}) != 1:
+            raise ValueError("all objects of a task must share the joint layout (free or door)")
+        self.info = info = infos[0]
+        self.kind = info.kind
+        counts = np.full(len(objects), N // len(objects))
+        extra = torch.randperm(len(objects), generator=self.gen)[: N % len(objects)].numpy()
+        counts[extra] += 1
+        sigs = sorted({i.signature for i in infos}, key=repr)
+        order = sorted(range(len(objects)), key=lambda v: (sigs.index(infos[v].signature), v))
+        self.env_variant = torch.tensor(np.repeat(order, counts[order]), dtype=torch.long)
+        self.models = [copy.deepcopy(base_models[v]) for v in self.env_variant.tolist()]
+        self.groups: list[tuple[int, int, list, list]] = []
+        nthread = max(1, int(sim_threads))
+        start = 0
+        for sig in sigs:
+            n = int(sum(counts[v] for v in range(len(objects)) if infos[v].signature == sig))
+            if n == 0:
+                continue
+            models = self.models[start:start + n]
+            datas = [mujoco.MjData(models[0]) for _ in range(nthread)]
+            self.groups.append((start, start + n, models, datas))
+            start += n
+        self.rollout = mj_rollout.Rollout(nthread=nthread if nthread > 1 else 0)
+        self.nthread = nthread
+
+        # --- preallocated buffers (numpy, float64) and torch views of them ---
+        self.nstate, self.nu, self.nsens = info.nstate, base_models[0].nu, base_models[0].nsensordata
+        self.state = np.zeros((N, self.nstate))
+        self.ctrl = np.zeros((N, S.SUBSTEPS, self.nu))
+        self.state_out = np.zeros((N, S.SUBSTEPS, self.nstate))
+        self.sens_out = np.zeros((N, S.SUBSTEPS, self.nsens))
+        self.state_t = torch.from_numpy(self.state)
+        self.ctrl_t = torch.from_numpy(self.ctrl)
+        self.default_states = torch.from_numpy(np.stack([S.default_state(base_models[v], params) for v in self.env_variant.tolist()]))
+
+        # robot kinematics and per-env constants
+        self.fk = ArmFK(base_models[0])
+        self.arm_q_default = torch.tensor(params.default_arm, dtype=torch.float64)
+        self.arm_range = torch.tensor(params.joint_ranges, dtype=torch.float64)
+        pts = [torch.tensor(o.points, dtype=torch.float64) for o in objects]
+        k = max(p.shape[0] for p in pts)
+        self.points = torch.zeros(N, k, 3, dtype=torch.float64)
+        self.npoints = torch.zeros(N, dtype=torch.long)
+        for v, p in enumerate(pts):
+            mask = self.env_variant == v
+            self.points[mask, : p.shape[0]] = p
+            self.npoints[mask] = p.shape[0]
+        self.point_on_door = torch.zeros(N, k, dtype=torch.bool)
+        for v, o in enumerate(objects):
+            self.point_on_door[self.env_variant == v, : len(o.bodies)] = torch.tensor(o.bodies == "door")
+        self.obj_radius = torch.tensor([objects[v].radius for v in self.env_variant.tolist()], dtype=torch.float64)
+        b, bd = info.base_qpos, info.base_dof
+        self._base_xyz, self._base_yaw = torch.tensor([b[0], b[1], b[3]]), int(b[2])
+        self._base_dxyz, self._base_dyaw = torch.tensor([bd[0], bd[1], bd[3]]), int(bd[2])
+        self._arange = torch.arange(N)
+        self._scale_consts = R.scale_constants(params)
+        self._zeros = torch.zeros(N, dtype=torch.float64)
+        self._init_model_constants(base_models)
+        if self.kind == "door":
+            self._init_door(base_models)
+
+        # --- episode / derived buffers ---
+        f64 = dict(dtype=torch.float64)
+        self.episode_length_buf = torch.zeros(N, dtype=torch.long)
+        self.raw_actions = torch.zeros(N, R.NUM_ACTIONS, **f64)
+        self.actions = torch.zeros(N, R.NUM_ACTIONS, **f64)
+        self.prev_actions = torch.zeros(N, R.NUM_ACTIONS, **f64)
+        self.goal = torch.zeros(N, 3, **f64)
+        self.target_idx = torch.zeros(N, dtype=torch.long)
+        self.obj_start = torch.zeros(N, 3, **f64)
+        self.obj_mass = torch.zeros(N, **f64)
+        self.obj_friction = torch.zeros(N, **f64)
+        self.contact = torch.zeros(N, dtype=torch.bool)
+        self.max_tilt = torch.zeros(N, **f64)
+        self.collided = torch.zeros(N, dtype=torch.bool)
+        self.tipped = torch.zeros(N, dtype=torch.bool)
+        self.first_entry = torch.full((N,), math.nan, **f64)
+        self.limit_frac_sum = torch.zeros(N, **f64)
+        self.term_names = [t.name for t in spec.rewards]
+        self.term_groups = torch.tensor([GROUP_NAMES.index(t.group) for t in spec.rewards])
+        self.term_weights = torch.tensor([t.weight for t in spec.rewards], **f64)
+        self.ep_sums = torch.zeros(N, len(spec.rewards), **f64)
+        self.group_weights = torch.tensor(DEFAULT_GROUP_WEIGHTS, dtype=torch.float32)
+        self.physics_resets_total = 0
+        self.reset_with(torch.arange(N))
+        self._empty_records = {k: v[:0].clone() for k, v in self._episode_records(torch.arange(1)).items()}
+
+    # ------------------------------------------------------------------ construction helpers
+    def _init_model_constants(self, base_models: list[mujoco.MjModel]) -> None:
+        info = self.info
+        for m in base_models + self.models:  # floor friction (see TaskSpec.floor_friction)
+            m.geom_friction[m.geom("floor").id, 0] = self.spec.floor_friction
+        m0 = base_models[0]
+        self.base_mass0 = float(m0.body_mass[info.base_body])
+        self.base_inertia0 = m0.body_inertia[info.base_body].copy()
+        # object bodies' nominal mass/inertia per env (mass randomisation rescales them)
+        self.obj_body_mass0 = [m.body_mass[info.object_bodies].copy() for m in self.models]
+        self.obj_body_inertia0 = [m.body_inertia[info.object_bodies].copy() for m in self.models]
+        self.mass_bodies = info.object_bodies if self.kind == "free" else np.array([info.door_body])
+
+    def _init_door(self, base_models: list[mujoco.MjModel]) -> None:
+        """Per-env door geometry at q = 0: hinge anchor/axis, door frame, handle, open-handle goal."""
+        N = self.num_envs
+        anchors, axes, pos0, rot0, handles, fronts = [], [], [], [], [], []
+        for m in base_models:
+            d = mujoco.MjData(m)
+            mujoco.mj_forward(m, d)
+            j = m.joint("door_hinge").id
+            db = m.body("door").id
+            anchors.append(d.xanchor[j].copy())
+            axes.append(d.xaxis[j].copy())
+            pos0.append(d.xpos[db].copy())
+            rot0.append(d.xquat[db].copy())
+            h = m.geom("handle").id
+            handles.append(d.xmat[db].reshape(3, 3).T @ (d.geom_xpos[h] - d.xpos[db]))
+            fronts.append(S.door_front(m))
+            self.door_range = float(m.jnt_range[j, 1])
+        idx = self.env_variant
+        t = lambda a: torch.tensor(np.stack(a), dtype=torch.float64)[idx]  # noqa: E731
+        self.door_anchor, self.door_axis, self.door_pos0, self.door_quat0 = t(anchors), t(axes), t(pos0), t(rot0)
+        self.door_handle_local, self.door_front = t(handles), t(fronts)
+        # open-door sign: the hinge direction that swings the handle towards the front
+        hw = self.door_pos0 + quat_rotate(self.door_quat0, self.door_handle_local)
+        self.door_handle0 = hw
+        test = self._door_point(hw, torch.full((N,), 0.3, dtype=torch.float64))
+        ok = ((test - hw)[:, :2] * self.door_front[:, :2]).sum(1) > 0
+        if not bool(ok.all()):
+            raise ValueError("door_hinge must open towards the dishwasher's front for positive angles")
+        self.door_goal = self._door_point(hw, torch.full((N,), self.door_range, dtype=torch.float64))
+        self.door_len = (hw - self.door_anchor).norm(dim=1)
+
+    def _door_point(self, x0: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
+        """World point ``x0`` (given at q = 0) rotated with the door to angle q (per env)."""
+        return self.door_anchor + rotate_about(self.door_axis, q, x0 - self.door_anchor)
+
+    # ------------------------------------------------------------------ rsl_rl interface
+    def set_group_weights(self, w: torch.Tensor) -> None:
+        self.group_weights = torch.as_tensor(w, dtype=torch.float32).reshape(3).clone()
+
+    def get_observations(self) -> TensorDict:
+        return self._obs
+
+    def step(self, actions: torch.Tensor):
+        N = self.num_envs
+        raw = actions.detach().to("cpu", torch.float64)
+        self.raw_actions.copy_(raw)
+        self.prev_actions.copy_(self.actions)
+        self.actions.copy_(raw.clamp(-1.0, 1.0))
+        self.ctrl_t[:] = R.scale_actions(self.actions, self.base_yaw, self.params, self._scale_consts, self.yaw_cs)[:, None, :]
+        t0 = self.state[:, 0].copy()
+        self._physics()
+        self.state[:] = self.state_out[:, -1]
+        self.contact = torch.from_numpy(self.sens_out[:, :, self.info.contact_adr].max(axis=1) > 0.5)
+        bad = self._diverged(t0)
+        if bool(bad.any()):
+            self.state_t[bad] = self.default_states[bad]
+            self.contact[bad] = False
+        self.episode_length_buf += 1
+        self._update_derived()
+
+        # rewards: term x weight x dt, summed per group
+        terms = torch.stack([t.func(self, **t.params) for t in self.spec.rewards], dim=1)
+        terms[bad] = 0.0
+        scaled = terms * self.term_weights * self.dt
+        self.ep_sums += scaled
+        groups = torch.zeros(N, 3, dtype=torch.float64).index_add_(1, self.term_groups, scaled)
+
+        # episode statistics
+        self.max_tilt = torch.maximum(self.max_tilt, self.obj_tilt)
+        inside = self.goal_err.norm(dim=1) < self.spec.success_radius
+        now = self.episode_length_buf.to(torch.float64) * self.dt
+        self.first_entry = torch.where(inside & torch.isnan(self.first_entry), now, self.first_entry)
+        if self.spec.joint_limit_fraction:
+            self.limit_frac_sum += self.joint_limit_fraction()
+
+        collision = terminations.base_object_contact(self)
+        tipover = terminations.object_tipped(self, self.spec.max_tilt_deg) if self.kind == "free" else torch.zeros_like(collision)
+        self.collided |= collision
+        self.tipped |= tipover
+        terminated = collision | (tipover if self.spec.terminate_on_tipover else torch.zeros_like(tipover))
+        time_outs = terminations.time_out(self) | bad
+        terminated &= ~bad
+        dones = terminated | time_outs
+
+        extras: dict[str, Any] = {"reward_groups": groups.float(), "time_outs": time_outs.clone()}
+        log: dict[str, float] = {"Physics/resets": float(bad.sum())}
+        self.physics_resets_total += int(bad.sum())
+        finished = (dones & ~bad).nonzero(as_tuple=True)[0]
+        extras["episodes"] = self._episode_records(finished)
+        if finished.numel():
+            for i, name in enumerate(self.term_names):
+                log[f"Episode_Reward/{name}"] = float(self.ep_sums[finished, i].mean())
+            for g, gname in enumerate(GROUP_NAMES):
+                sel = self.term_groups == g
+                log[f"Episode_Group/{gname}"] = float(self.ep_sums[finished][:, sel].sum(1).mean())
+            oc = extras["episodes"]["outcome"]
+            from cgx.sim.tasks import OUTCOMES
+
+            for k, name in enumerate(OUTCOMES):
+                log[f"Episode_Outcome/{name}"] = float((oc == k).float().mean())
+        extras["log"] = log
+        reset_ids = dones.nonzero(as_tuple=True)[0]
+        if reset_ids.numel():
+            self.reset_with(reset_ids)
+        else:
+            self._obs = self._compute_obs()
+        rew = (groups.float() * self.group_weights).sum(dim=1)
+        return self._obs, rew, dones.long(), extras
+
+    # ------------------------------------------------------------------ physics
+    def _physics(self) -> None:
+        for s, e, models, datas in self.groups:
+            self.rollout.rollout(models, datas, self.state[s:e], self.ctrl[s:e], control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
+                                 skip_checks=True, nstep=S.SUBSTEPS, initial_warmstart=None,
+                                 state=self.state_out[s:e], sensordata=self.sens_out[s:e], chunk_size=None)
+
+    def _diverged(self, t0: np.ndarray) -> torch.Tensor:
+        """NaN/inf state, MuJoCo's internal instability reset (time jumps back), or exploding velocity."""
+        st = self.state
+        finite = np.isfinite(st).all(axis=1)
+        expected = t0 + S.CONTROL_DT
+        reset_inside = np.abs(st[:, 0] - expected) > 0.5 * S.PHYSICS_DT
+        qv = st[:, self.info.s_qvel : self.info.s_qvel + self.info.nv]
+        with np.errstate(invalid="ignore"):
+            exploding = ~(np.abs(qv).max(axis=1) < 100.0)
+        return torch.from_numpy(~finite | reset_inside | exploding)
+
+    # ------------------------------------------------------------------ derived state
+    def _update_derived(self) -> None:
+        """Kinematic quantities every term reads, from the state buffer (elementwise ops only)."""
+        info, st = self.info, self.state_t
+        qp = st[:, info.s_qpos : info.s_qpos + info.nq]
+        qv = st[:, info.s_qvel : info.s_qvel + info.nv]
+        self.base_pos = qp[:, self._base_xyz]
+        self.base_yaw = qp[:, self._base_yaw]
+        self.yaw_cs = (torch.cos(self.base_yaw), torch.sin(self.base_yaw))
+        self.base_lin_vel = qv[:, self._base_dxyz]
+        self.base_yaw_rate = qv[:, self._base_dyaw]
+        self.arm_q = qp[:, info.arm_qpos]
+        self.arm_dq = qv[:, info.arm_dof]
+        self.ee_pos = self.fk.site_position(self.base_pos, self.base_yaw, self.arm_q)
+        pts = self.points[self._arange, self.target_idx]
+        if self.kind == "free":
+            self.obj_pos = qp[:, info.obj_qpos[:3]]
+            self.obj_quat = qp[:, info.obj_qpos[3:7]]
+            self.obj_vel = qv[:, info.obj_dof[:3]]
+            self.obj_ang_vel = quat_rotate(self.obj_quat, qv[:, info.obj_dof[3:6]])
+            self.obj_tilt = tilt_deg(self.obj_quat)
+            self.target_pos = self.obj_pos + quat_rotate(self.obj_quat, pts)
+            err = self.goal - self.obj_pos
+            err[:, 2] = 0.0
+            self.goal_err = err
+        else:
+            q = qp[:, info.obj_qpos[0]]
+            dq = qv[:, info.obj_dof[0]]
+            self.door_angle = q
+            self.obj_pos = self._door_point(self.door_handle0, q)
+            self.obj_ang_vel = self.door_axis * dq[:, None]
+            self.obj_vel = torch.linalg.cross(self.obj_ang_vel, self.obj_pos - self.door_anchor, dim=1)
+            self.obj_quat = _quat_mul(_axis_angle_quat(self.door_axis, q), self.door_quat0)
+            self.obj_tilt = self._zeros
+            on_door = self.point_on_door[self._arange, self.target_idx]
+            pw_door = self._door_point(self.door_pos0 + quat_rotate(self.door_quat0, pts), q)
+            self.target_pos = torch.where(on_door[:, None], pw_door, pts)  # casing points: casing frame = world
+            self.goal_err = self.goal - self.obj_pos
+
+    def joint_limit_fraction(self) -> torch.Tensor:
+        """(N,) fraction of the 6 arm joints within 10 % of their range from a position limit."""
+        lo, hi = self.arm_range[:, 0], self.arm_range[:, 1]
+        margin = 0.1 * (hi - lo)
+        near = (self.arm_q < lo + margin) | (self.arm_q > hi - margin)
+        return near.to(torch.float64).mean(dim=1)
+
+    def _compute_obs(self) -> TensorDict:
+        pol = torch.cat([f(self) for f in observations.POLICY], dim=1).float()
+        crit = torch.cat([pol.double()] + [f(self) for f in observations.CRITIC_EXTRA], dim=1).float()
+        return TensorDict({"policy": pol, "critic": crit}, batch_size=[self.num_envs])
+
+    # ------------------------------------------------------------------ episodes and resets
+    def _episode_records(self, ids: torch.Tensor) -> dict[str, torch.Tensor]:
+        if ids.numel() == 0:
+            return {k: v.clone() for k, v in self._empty_records.items()}
+        final = self.goal_err[ids].norm(dim=1)
+        disp = (self.obj_pos[ids] - self.obj_start[ids])
+        if self.kind == "free":
+            disp = disp[:, :2]
+        disp = disp.norm(dim=1)
+        oc = outcomes.classify(final, self.collided[ids], self.tipped[ids], disp, self.spec.success_radius, self.spec.min_displacement)
+        rec = {
+            "env_ids": ids.clone(), "outcome": oc, "success": oc == outcomes.SUCCESS,
+            "completion_time": self.first_entry[ids].float(), "final_distance": final.float(),
+            "displacement": disp.float(), "max_tilt": self.max_tilt[ids].float(),
+        }
+        if self.spec.joint_limit_fraction:
+            steps = self.episode_length_buf[ids].clamp_min(1).to(torch.float64)
+            rec["joint_limit_fraction"] = (self.limit_frac_sum[ids] / steps).float()
+        return rec
+
+    def reset(self) -> tuple[TensorDict, dict]:
+        self.reset_with(torch.arange(self.num_envs))
+        return self._obs, {}
+
+    def reset_with(self, env_ids: torch.Tensor | None = None, *, goals: torch.Tensor | None = None,
+                   robot_pose: torch.Tensor | None = None, object_yaw: torch.Tensor | None = None,
+                   arm_q: torch.Tensor | None = None, contact_index: torch.Tensor | None = None,
+                   friction: torch.Tensor | None = None, mass: torch.Tensor | None = None) -> TensorDict:
+        """Reset ``env_ids`` (default: all), sampling everything not given.
+
+        Overrides, each with one row per reset env (torch or array-like, float64 where real):
+        ``goals`` (n, 2) world xy of the goal (free objects; the object starts at the origin),
+        ``robot_pose`` (n, 3) base x, y, yaw; ``object_yaw`` (n,); ``arm_q`` (n, 6) arm joints;
+        ``contact_index`` (n,) which contact candidate is the exploration target;
+        ``friction`` (n,), ``mass`` (n,) object friction coefficient and mass (kg).
+        Returns the new observations (all envs). Used by the resets in ``step``, by tests and by the
+        qualitative ``goals`` report (fixed poses, goals on a circle).
+        """
+        ids = torch.arange(self.num_envs) if env_ids is None else torch.as_tensor(env_ids, dtype=torch.long).reshape(-1)
+        n = ids.numel()
+        if n == 0:
+            return self._obs
+        g, sp, info = self.gen, self.spec, self.info
+        as64 = lambda x: torch.as_tensor(x, dtype=torch.float64)  # noqa: E731
+        st = self.default_states[ids].clone()
+        qp0 = info.s_qpos
+        # object
+        if self.kind == "free":
+            yaw = as64(object_yaw) if object_yaw is not None else (
+                events.uniform(-math.pi, math.pi, n, g) if sp.random_object_yaw else torch.zeros(n, dtype=torch.float64))
+            oq = qp0 + info.obj_qpos
+            st[:, oq[0]] = 0.0
+            st[:, oq[1]] = 0.0
+            st[:, oq[3]] = torch.cos(yaw / 2)
+            st[:, oq[4]] = 0.0
+            st[:, oq[5]] = 0.0
+            st[:, oq[6]] = torch.sin(yaw / 2)
+            centre = torch.zeros(n, 2, dtype=torch.float64)
+            gxy = as64(goals).reshape(n, 2) if goals is not None else events.goals_in_disk(centre, sp.goal_radius, g)
+            self.goal[ids, :2] = gxy
+            self.goal[ids, 2] = 0.0
+            bearing = (-math.pi, math.pi)
+            clearance = self.obj_radius[ids] + sp.robot_clearance
+        else:
+            st[:, qp0 + info.obj_qpos[0]] = 0.0
+            self.goal[ids] = self.door_goal[ids]
+            fa = torch.atan2(self.door_front[ids, 1], self.door_front[ids, 0])
+            bearing = None
+            clearance = self.obj_radius[ids] + self.door_len[ids] + 0.45
+        # robot
+        if robot_pose is not None:
+            rp = as64(robot_pose).reshape(n, 3)
+            bx, by, byaw = rp[:, 0], rp[:, 1], rp[:, 2]
+        elif bearing is None:  # dishwasher: in front of the door, facing it
+            bx, by, byaw = events.robot_near_object(n, clearance, g, sp.robot_spread, sp.robot_yaw_noise, (0.0, 0.0))
+            rot = torch.stack([torch.cos(fa), torch.sin(fa)], dim=1)
+            x, y = bx * rot[:, 0] - by * rot[:, 1], bx * rot[:, 1] + by * rot[:, 0]
+            bx, by, byaw = x, y, torch.atan2(torch.sin(byaw + fa), torch.cos(byaw + fa))
+        else:
+            bx, by, byaw = events.robot_near_object(n, clearance, g, sp.robot_spread, sp.robot_yaw_noise, bearing)
+        b = qp0 + info.base_qpos
+        st[:, b[0]], st[:, b[1]], st[:, b[2]] = bx, by, byaw
+        if arm_q is not None:
+            q = as64(arm_q).reshape(n, 6)
+        else:
+            q = self.arm_q_default + sp.arm_noise * (2 * torch.rand(n, 6, generator=g, dtype=torch.float64) - 1)
+        q = torch.maximum(torch.minimum(q, self.arm_range[:, 1]), self.arm_range[:, 0])
+        st[:, qp0 + info.arm_qpos] = q
+        # arm actuators are position servos on ctrl; base filter states start at rest
+        self.state_t[ids] = st
+        # exploration target and physics randomisation
+        self.target_idx[ids] = as64(contact_index).long() if contact_index is not None else events.choose(self.npoints[ids], g)
+        fr = as64(friction) if friction is not None else events.uniform(*sp.friction_range, n, g)
+        ms = as64(mass) if mass is not None else events.uniform(*sp.mass_range, n, g)
+        bm = self.base_mass0 + events.uniform(-sp.base_mass_delta, sp.base_mass_delta, n, g)
+        self._write_models(ids, fr, ms, bm)
+        self.obj_friction[ids], self.obj_mass[ids] = fr, ms
+        # episode buffers
+        self.episode_length_buf[ids] = 0
+        self.actions[ids] = 0.0
+        self.prev_actions[ids] = 0.0
+        self.raw_actions[ids] = 0.0
+        self.ep_sums[ids] = 0.0
+        self.max_tilt[ids] = 0.0
+        self.collided[ids] = False
+        self.tipped[ids] = False
+        self.contact[ids] = False
+        self.first_entry[ids] = math.nan
+        self.limit_frac_sum[ids] = 0.0
+        self._update_derived()
+        self.obj_start[ids] = self.obj_pos[ids]
+        self._obs = self._compute_obs()
+        return self._obs
+
+    def _write_models(self, ids: torch.Tensor, friction: torch.Tensor, mass: torch.Tensor, base_mass: torch.Tensor) -> None:
+        """Mass and friction randomisation on the reset envs' own model copies.
+
+        The one per-env loop outside MuJoCo: each env's MjModel is a separate C struct, so the writes
+        cannot be batched. It runs once per *reset* env (3 small array writes), not per step.
+        """
+        info = self.info
+        mb, geoms = self.mass_bodies, info.object_geoms
+        for j, i in enumerate(ids.tolist()):
+            m = self.models[i]
+            m.geom_friction[geoms, 0] = float(friction[j])
+            if self.kind == "free":
+                m0, I0 = self.obj_body_mass0[i], self.obj_body_inertia0[i]
+                scale = float(mass[j]) / max(float(m0.sum()), 1e-9)
+                m.body_mass[mb] = m0 * scale
+                m.body_inertia[mb] = I0 * scale
+            s = float(base_mass[j]) / self.base_mass0
+            m.body_mass[info.base_body] = self.base_mass0 * s
+            m.body_inertia[info.base_body] = self.base_inertia0 * s
+
+    # ------------------------------------------------------------------ benchmarking
+    def raw_rollout_seconds(self, steps: int) -> float:
+        """Seconds for ``steps`` control steps of bare ``mujoco.rollout`` on the same models/buffers."""
+        import time
+
+        state = self.state.copy()
+        t = time.perf_counter()
+        for _ in range(steps):
+            self._physics()
+            self.state[:] = self.state_out[:, -1]
+        dt = time.perf_counter() - t
+        self.state[:] = state
+        return dt
+
+    def close(self) -> None:
+        if self.rollout is not None:
+            self.rollout.close()
+            self.rollout = None
+
+
+def _axis_angle_quat(axis: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:
+    h = angle[:, None] / 2
+    return torch.cat([torch.cos(h), axis * torch.sin(h)], dim=1)
+
+
+def _quat_mul(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    aw, ax, ay, az = a.unbind(1)
+    bw, bx, by, bz = b.unbind(1)
+    return torch.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                        aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], dim=1)

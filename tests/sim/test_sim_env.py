@@ -1,0 +1,242 @@
+"""The vectorised env: contract, determinism, NaN isolation, randomisation, and scripted behaviours."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from cgx.sim import robot as R
+from cgx.sim.tasks import OUTCOMES
+
+P = R.DEFAULT_PARAMS
+
+
+def run(env, policy, steps):
+    """Step ``env`` with ``policy(env) -> actions``; returns the list of (step, episodes dict) that ended."""
+    ended = []
+    for t in range(steps):
+        _, _, _, ex = env.step(policy(env))
+        if len(ex["episodes"]["env_ids"]):
+            ended.append((t, ex["episodes"]))
+    return ended
+
+
+def first_outcomes(ended, n):
+    """env id -> outcome name of its first finished episode."""
+    out = {}
+    for _, ep in ended:
+        for i, o in zip(ep["env_ids"].tolist(), ep["outcome"].tolist()):
+            out.setdefault(i, OUTCOMES[o])
+    return [out.get(i) for i in range(n)]
+
+
+def hold(arm_q, height):
+    """Actions that stand still at ``height`` with the arm at ``arm_q``."""
+    arm = torch.tensor(R.arm_to_action(np.asarray(arm_q, float)), dtype=torch.float32)
+
+    def policy(env):
+        a = torch.zeros(env.num_envs, 10)
+        a[:, 3] = R.height_to_action(height)
+        a[:, 4:] = arm
+        return a
+
+    return policy
+
+
+def test_contract_shapes_and_reward_groups(make):
+    env = make("box_push", num_envs=6)
+    obs = env.get_observations()
+    assert set(obs.keys()) == {"policy", "critic"}
+    assert obs["policy"].shape == (6, 42) and obs["critic"].shape == (6, 53)
+    assert env.num_actions == 10 and env.group_names == ("task", "exploration", "regularisation")
+    assert env.max_episode_length == 1000
+    g = torch.Generator().manual_seed(0)
+    env.set_group_weights(torch.tensor([1.0, 0.0, 0.0]))
+    _, rew, dones, ex = env.step(torch.rand(6, 10, generator=g) * 2 - 1)
+    assert ex["reward_groups"].shape == (6, 3) and ex["time_outs"].dtype == torch.bool
+    assert torch.allclose(rew, ex["reward_groups"][:, 0])
+    # group sums are the weighted terms x dt
+    terms = torch.stack([t.func(env, **t.params) for t in env.spec.rewards], 1)
+    want = torch.zeros(6, 3, dtype=torch.float64).index_add_(1, env.term_groups, terms * env.term_weights * 0.02)
+    assert torch.allclose(ex["reward_groups"].double(), want.float().double(), atol=1e-5)
+    assert ex["reward_groups"][:, 2].le(0).all()  # regularisation: penalties only
+    env.set_group_weights(torch.tensor([0.2, 0.3, 0.5]))
+    _, rew, _, ex = env.step(torch.zeros(6, 10))
+    assert torch.allclose(rew, ex["reward_groups"] @ torch.tensor([0.2, 0.3, 0.5]), atol=1e-6)
+
+
+def test_same_seed_same_observations_for_100_steps(make):
+    def roll(seed):
+        env = make("chair_transport", num_envs=5, seed=seed)
+        g = torch.Generator().manual_seed(123)
+        out = [env.get_observations()["critic"].clone()]
+        for _ in range(100):
+            obs, _, _, _ = env.step(torch.rand(5, 10, generator=g) * 2 - 1)
+            out.append(obs["critic"].clone())
+        return torch.stack(out)
+
+    a, b, c = roll(3), roll(3), roll(4)
+    assert torch.equal(a, b)
+    assert not torch.equal(a, c)
+
+
+def test_forced_nan_resets_that_env_only(make):
+    a, b = make("box_push", num_envs=4, seed=7), make("box_push", num_envs=4, seed=7)
+    zero = torch.zeros(4, 10)
+    for _ in range(5):
+        a.step(zero), b.step(zero)
+    a.state[2, a.info.s_qpos + a.info.obj_qpos[0]] = np.nan
+    oa, _, da, exa = a.step(zero)
+    ob, _, db, _ = b.step(zero)
+    assert exa["log"]["Physics/resets"] == 1.0 and a.physics_resets_total == 1
+    assert da.tolist() == [0, 0, 1, 0] and exa["time_outs"].tolist() == [False, False, True, False]
+    assert len(exa["episodes"]["env_ids"]) == 0  # an aborted episode is not an outcome
+    assert a.episode_length_buf[2] == 0 and torch.isfinite(oa["critic"]).all()
+    keep = [0, 1, 3]
+    assert torch.equal(oa["critic"][keep], ob["critic"][keep])
+
+
+def test_randomisation_writes_each_envs_model(make):
+    env = make("box_push", num_envs=6, seed=1)
+    g = env.info.object_geoms
+    fr = np.array([m.geom_friction[g[0], 0] for m in env.models])
+    mass = np.array([m.body_mass[env.info.object_bodies].sum() for m in env.models])
+    base = np.array([m.body_mass[env.info.base_body] for m in env.models])
+    assert len(set(fr.round(6))) == 6 and ((fr >= 0.2) & (fr <= 1.5)).all()
+    assert np.allclose(mass, env.obj_mass.numpy()) and ((mass >= 2.0) & (mass <= 4.0)).all()
+    assert (np.abs(base - 50.0) <= 5.0).all() and len(set(base.round(6))) == 6
+    assert np.allclose(fr, env.obj_friction.numpy())
+    # goals within the 2 m disk, robot starts clear of the object
+    assert (env.goal[:, :2].norm(dim=1) <= 2.0).all()
+    assert not env.contact.any()
+
+
+def test_do_nothing_is_missed_contact_at_time_limit(make):
+    env = make("box_push", num_envs=3, episode_length_s=1.0)
+    env.reset_with(None, goals=torch.tensor([[1.5, 0.0], [0.0, -1.0], [-1.2, 0.3]]))
+    ended = run(env, hold(P.default_arm, P.nominal_height), 50)
+    assert len(ended) == 1 and ended[0][0] == 49
+    ep = ended[0][1]
+    assert sorted(ep["env_ids"].tolist()) == [0, 1, 2]
+    assert [OUTCOMES[o] for o in ep["outcome"].tolist()] == ["missed_contact"] * 3
+    assert (ep["displacement"] < 0.01).all() and torch.isnan(ep["completion_time"]).all()
+
+
+def push_policy(goal_xy):
+    """Hook in front of the base at box height; drive through the box towards the goal, then stop."""
+    arm = torch.tensor(R.arm_to_action(np.asarray(P.default_arm)), dtype=torch.float32)
+
+    def policy(env):
+        n = env.num_envs
+        rel = env.obj_pos[:, :2] - env.base_pos[:, :2]
+        c, s = torch.cos(env.base_yaw), torch.sin(env.base_yaw)
+        lateral = -s * rel[:, 0] + c * rel[:, 1]
+        to_goal = env.goal[:, :2] - env.obj_pos[:, :2]
+        yaw_des = torch.atan2(to_goal[:, 1], to_goal[:, 0])
+        yerr = torch.atan2(torch.sin(yaw_des - env.base_yaw), torch.cos(yaw_des - env.base_yaw))
+        go = to_goal.norm(dim=1) > 0.05
+        a = torch.zeros(n, 10)
+        a[:, 0] = torch.where(go, 0.35, 0.0)
+        a[:, 1] = torch.where(go, (2.0 * lateral).clamp(-1, 1), 0.0).float()
+        a[:, 2] = torch.where(go, (2.0 * yerr).clamp(-1, 1), 0.0).float()
+        a[:, 3] = R.height_to_action(0.40)
+        a[:, 4:] = arm
+        return a
+
+    return policy
+
+
+def test_scripted_hook_push_brings_box_to_goal_success(make):
+    env = make("box_push", num_envs=2, episode_length_s=6.0)
+    n = 2
+    env.reset_with(None, goals=torch.tensor([[1.0, 0.0], [1.0, 0.0]]), robot_pose=torch.tensor([[-1.35, 0.0, 0.0]] * n),
+                   object_yaw=torch.zeros(n), arm_q=torch.tensor([P.default_arm] * n), friction=torch.full((n,), 0.5),
+                   mass=torch.full((n,), 3.0))
+    # the hook, not the base, is what reaches the box: the exploration target is on its back face
+    ended = run(env, push_policy(None), 300)
+    assert first_outcomes(ended, n) == ["success", "success"]
+    ep = ended[0][1]
+    assert (ep["final_distance"] < 0.2).all() and (ep["displacement"] > 0.8).all()
+    assert ((ep["completion_time"] > 1.0) & (ep["completion_time"] < 6.0)).all()
+
+
+def test_driving_the_base_into_the_box_is_collision(make):
+    env = make("box_push", num_envs=2, episode_length_s=6.0)
+    tucked = [0.0, -1.2, 2.6, 0.0, 0.0, 0.0]  # arm folded up: nothing ahead of the base but the torso
+    env.reset_with(None, goals=torch.tensor([[2.0, 0.0]] * 2), robot_pose=torch.tensor([[-1.2, 0.0, 0.0]] * 2),
+                   object_yaw=torch.zeros(2), arm_q=torch.tensor([tucked] * 2))
+    base = hold(tucked, P.nominal_height)
+
+    def policy(env):
+        a = base(env)
+        a[:, 0] = 0.5
+        return a
+
+    ended = run(env, policy, 200)
+    assert first_outcomes(ended, 2) == ["collision", "collision"]
+    assert ended[0][0] < 199  # terminated at once, not at the time limit
+
+
+def test_large_push_tips_a_chair(make, sim_assets):
+    from cgx.assets.library import load_set
+
+    names = [a.name for a in load_set(sim_assets[1], "chairs-procedural")]
+    env = make("chair_transport", num_envs=len(names), objects=names, episode_length_s=6.0)
+    n = env.num_envs
+    high = [0.0, -0.6, 1.9, 0.0, -1.2, 0.0]  # hook ~0.6 m high, ~0.9 m ahead
+    env.reset_with(None, goals=torch.tensor([[2.0, 0.0]] * n), object_yaw=torch.zeros(n),
+                   robot_pose=torch.stack([-env.obj_radius - 1.05, torch.zeros(n), torch.zeros(n)], 1),
+                   arm_q=torch.tensor([high] * n), friction=torch.full((n,), 1.5), mass=torch.full((n,), 2.0))
+    base = hold(high, P.height_range[1])
+
+    def policy(env):
+        a = base(env)
+        a[:, 0] = 1.0  # full speed into the chair's upper part
+        return a
+
+    ended = run(env, policy, 100)
+    assert first_outcomes(ended, n) == ["tipover"] * n
+    assert (ended[0][1]["max_tilt"] > 35.0).all()
+
+
+def test_dishwasher_door_opens_when_handle_is_pulled(sim_assets):
+    from cgx.assets.library import load_set
+    from cgx.sim import scene
+
+    asset = load_set(sim_assets[1], "dishwasher")[0]
+    m = scene.compile_scene(asset.xml_path)
+    d = mujoco.MjData(m)
+    d.qpos[:] = scene.default_state(m)[1 : 1 + m.nq]
+    d.qpos[m.jnt_qposadr[m.joint("base_x").id]] = 5.0  # robot out of the way
+    mujoco.mj_forward(m, d)
+    hinge = m.jnt_qposadr[m.joint("door_hinge").id]
+    door, handle = m.body("door").id, m.geom("handle").id
+    front = scene.door_front(m)
+    j = m.joint("door_hinge").id
+    for _ in range(400):  # 2 s pulling the handle with 40 N along its arc (towards the front)
+        tangent = np.cross(d.xaxis[j], d.geom_xpos[handle] - d.xanchor[j])
+        tangent *= np.sign(tangent[:2] @ front) / np.linalg.norm(tangent)
+        d.qfrc_applied[:] = 0
+        mujoco.mj_applyFT(m, d, 40.0 * tangent, np.zeros(3), d.geom_xpos[handle], door, d.qfrc_applied)
+        mujoco.mj_step(m, d)
+    d.qfrc_applied[:] = 0
+    assert d.qpos[hinge] > 1.4
+    for _ in range(400):  # released: the spring closes it again
+        mujoco.mj_step(m, d)
+    assert d.qpos[hinge] < 0.3
+
+
+def test_dishwasher_env_records_joint_limit_fraction(make):
+    env = make("dishwasher_open", num_envs=2, episode_length_s=0.2)
+    assert env.goal[:, 2].max() < 0.3 and (env.goal_err.norm(dim=1) > 0.5).all()  # goal = handle with the door open
+    arm = list(P.default_arm)
+    arm[1] = P.joint_ranges[1][0]  # one joint at its limit: 1/6 of the arm near a limit
+    ended = run(env, hold(arm, P.nominal_height), 10)
+    ep = ended[0][1]
+    assert "joint_limit_fraction" in ep
+    assert ep["joint_limit_fraction"].min() >= 1 / 6 - 1e-6 and ep["joint_limit_fraction"].max() <= 1.0
+    assert [OUTCOMES[o] for o in ep["outcome"].tolist()] == ["missed_contact"] * 2

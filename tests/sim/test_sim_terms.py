@@ -1,0 +1,110 @@
+"""Term functions (rewards, terminations, outcomes, events) and action scaling on hand-computed values."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import pytest
+import torch
+
+from cgx.sim import robot as R
+from cgx.sim.mdp import events, outcomes, rewards, terminations
+
+T = lambda *x: torch.tensor(x, dtype=torch.float64)  # noqa: E731
+
+
+def test_hook_height_formula_exact():
+    z = T(0.30, 0.15, 0.10, 0.0, -0.05)
+    env = SimpleNamespace(ee_pos=torch.stack([torch.zeros(5, dtype=torch.float64)] * 2 + [z], dim=1))
+    out = rewards.hook_height(env, min_height=0.15)
+    want = T(0.0, 0.0, math.exp(0.05) - 1, math.exp(0.15) - 1, math.exp(0.20) - 1)
+    assert torch.allclose(out, want, atol=0, rtol=1e-15)
+
+
+def test_object_velocity_to_goal_projects_and_clips():
+    err = T(2.0, 0.0, 0.0).repeat(4, 1)
+    vel = torch.stack([T(0.5, 0, 0), T(0, 1.0, 0), T(3.0, 0, 0), T(-0.5, 0.2, 0)])
+    out = rewards.object_velocity_to_goal(SimpleNamespace(goal_err=err, obj_vel=vel), max_speed=1.0)
+    assert torch.allclose(out, T(0.5, 0.0, 1.0, -0.5))
+
+
+def test_position_and_contact_tracking_kernels():
+    env = SimpleNamespace(goal_err=torch.stack([T(0, 0, 0), T(1.0, 0, 0), T(0, 2.0, 0)]))
+    assert torch.allclose(rewards.object_position_tracking(env, std=1.0), T(1.0, 1 - math.tanh(1.0), 1 - math.tanh(2.0)))
+    env = SimpleNamespace(ee_pos=torch.zeros(3, 3, dtype=torch.float64), target_pos=torch.stack([T(0, 0, 0), T(0.5, 0, 0), T(0, 0.6, 0.8)]))
+    out = rewards.ee_contact_tracking(env, std=0.5)
+    assert torch.allclose(out, T(1.0, math.exp(-1.0), math.exp(-2.0)))
+    # the kernel still pays at arm's length (why it was chosen)
+    assert out[2] > 0.1
+
+
+def test_action_rate_and_limits():
+    a = torch.stack([T(*([0.5] * 10)), T(*([0.0] * 10))])
+    p = torch.zeros(2, 10, dtype=torch.float64)
+    env = SimpleNamespace(actions=a, prev_actions=p, raw_actions=torch.stack([T(*([1.5] + [0.0] * 9)), T(*([-2.0] * 2 + [0.9] * 8))]))
+    assert torch.allclose(rewards.action_rate(env, slice(0, 4)), T(4 * 0.25, 0.0))
+    assert torch.allclose(rewards.action_rate(env, slice(4, 10)), T(6 * 0.25, 0.0))
+    assert torch.allclose(rewards.action_limits(env), T(0.5, 2.0))
+
+
+def test_terminations():
+    env = SimpleNamespace(contact=torch.tensor([True, False]), obj_tilt=T(36.0, 34.0),
+                          episode_length_buf=torch.tensor([10, 9]), max_episode_length=10)
+    assert terminations.base_object_contact(env).tolist() == [True, False]
+    assert terminations.object_tipped(env, 35.0).tolist() == [True, False]
+    assert terminations.time_out(env).tolist() == [True, False]
+
+
+def test_outcome_precedence():
+    from cgx.sim.tasks import OUTCOMES
+
+    assert OUTCOMES[outcomes.SUCCESS] == "success" and OUTCOMES[outcomes.TIMEOUT] == "timeout"
+    final = T(0.1, 0.1, 0.5, 0.5, 0.5, 0.5, 0.5)
+    coll = torch.tensor([True, False, True, False, False, False, True])
+    tip = torch.tensor([True, True, True, True, False, False, False])
+    disp = T(0.0, 1.0, 0.0, 1.0, 0.1, 1.0, 0.0)
+    got = [OUTCOMES[i] for i in outcomes.classify(final, coll, tip, disp).tolist()]
+    assert got == ["success", "success", "collision", "tipover", "missed_contact", "timeout", "collision"]
+
+
+def test_goals_uniform_in_disk():
+    g = torch.Generator().manual_seed(0)
+    c = torch.tensor([[1.0, -1.0]], dtype=torch.float64).repeat(20000, 1)
+    goals = events.goals_in_disk(c, 2.0, g)
+    r = (goals - c).norm(dim=1)
+    assert r.max() <= 2.0
+    # uniform by area: P(r < 1) = 1/4
+    assert abs((r < 1.0).double().mean().item() - 0.25) < 0.02
+
+
+def test_robot_near_object_clearance_and_heading():
+    g = torch.Generator().manual_seed(1)
+    clear = torch.full((500,), 1.2, dtype=torch.float64)
+    x, y, yaw = events.robot_near_object(500, clear, g, spread=0.4, yaw_noise=0.5)
+    d = torch.sqrt(x * x + y * y)
+    assert d.min() >= 1.2 and d.max() <= 1.6
+    to_obj = torch.atan2(-y, -x)
+    off = torch.atan2(torch.sin(yaw - to_obj), torch.cos(yaw - to_obj)).abs()
+    assert off.max() <= 0.5 + 1e-9
+
+
+def test_scale_actions_zero_is_stand_and_ones_are_limits():
+    p = R.DEFAULT_PARAMS
+    zero = R.scale_actions(torch.zeros(1, 10), torch.zeros(1), p)[0]
+    assert zero[3].item() == pytest.approx(p.nominal_height)
+    assert torch.allclose(zero[4:], torch.tensor(p.default_arm, dtype=torch.float64))
+    hi = R.scale_actions(torch.ones(1, 10) * 5.0, torch.zeros(1), p)[0]  # clipped to 1
+    lo = R.scale_actions(-torch.ones(1, 10), torch.zeros(1), p)[0]
+    assert hi[:3].tolist() == pytest.approx([p.vx_max, p.vy_max, p.wz_max])
+    assert hi[3].item() == pytest.approx(p.height_range[1]) and lo[3].item() == pytest.approx(p.height_range[0])
+    rng = torch.tensor(p.joint_ranges, dtype=torch.float64)
+    assert torch.allclose(hi[4:], rng[:, 1]) and torch.allclose(lo[4:], rng[:, 0])
+    # body-frame command rotated by yaw: forward at yaw = 90 deg drives world +y
+    fwd = R.scale_actions(torch.tensor([[1.0] + [0.0] * 9]), torch.tensor([math.pi / 2]), p)[0]
+    assert fwd[0].item() == pytest.approx(0.0, abs=1e-6) and fwd[1].item() == pytest.approx(p.vx_max)
+    # the scripted-controller inverses
+    assert R.height_to_action(0.40, p) == pytest.approx(-0.75)
+    q = torch.tensor([p.default_arm]) + 0.2
+    a = torch.tensor(R.arm_to_action(q[0].numpy(), p))[None]
+    assert torch.allclose(R.scale_actions(torch.cat([torch.zeros(1, 4), a], 1), torch.zeros(1), p)[0, 4:], q[0].double())
