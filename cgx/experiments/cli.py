@@ -119,8 +119,11 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
                 run_dir=s.run_dir, force=force)
             s.run_id, s.git_commit, s.git_dirty = run_id, commit, dirty
             if action == "skip":
-                skipped.append(s)
-                continue
+                evaluated = store.db.execute("SELECT COUNT(*) FROM episodes WHERE run_id = ?", [run_id]).fetchone()[0]
+                if no_eval or evaluated:
+                    skipped.append(s)
+                    continue
+                # finished with --no-eval before: training returns at once, then it is evaluated
             if action == "restart":
                 _clear_run_dir(Path(s.run_dir))
             todo.append(s)

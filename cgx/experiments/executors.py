@@ -59,7 +59,7 @@ def run_one(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: d
     """
     from cgx.errors import CgxError
     from cgx.experiments.store import Store
-    from cgx.experiments.train import RunBusy, train
+    from cgx.experiments.train import RunBusy, run_lock, train
 
     spec = RunSpec.from_json(spec_json)
     prof = spec.raw.get("profiles", {}).get(spec.profile, {})
@@ -67,16 +67,17 @@ def run_one(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: d
         _set_thread_env(int(prof["torch_threads"]))
     out: dict[str, Any] = {"key": spec.key, "run_id": spec.run_id, "status": "failed", "error": None}
     try:
-        result = train(spec, db_path)
-        out.update(result)
-        if not no_eval:
-            from cgx.experiments.evaluate import evaluate_run
+        with run_lock(spec.run_dir):  # training, evaluation and the final status: one process at a time
+            result = train(spec, db_path, lock=False)
+            out.update(result)
+            if not no_eval:
+                from cgx.experiments.evaluate import evaluate_run
 
+                with Store(db_path) as store:
+                    ev = evaluate_run(store, store.get_run(spec.run_id), **(eval_kwargs or {}))
+                out["eval"] = ev
             with Store(db_path) as store:
-                ev = evaluate_run(store, store.get_run(spec.run_id), **(eval_kwargs or {}))
-            out["eval"] = ev
-        with Store(db_path) as store:
-            store.finish_run(spec.run_id)
+                store.finish_run(spec.run_id)
         out["status"] = "finished"
     except RunBusy as err:
         out.update(status="busy", error=str(err))

@@ -178,7 +178,8 @@ def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: 
                                       train_cfg)
                 h = config_hash(ident)
                 for seed in seeds:
-                    run_dir = run_dir_for(runs_root, task, method, variant, seed)
+                    # absolute: `cgx eval` / `cgx status` may run from another directory
+                    run_dir = run_dir_for(Path(runs_root).resolve(), task, method, variant, seed)
                     if (h, seed) in seen:  # e.g. an ablation equal to a plain method run
                         continue
                     seen[(h, seed)] = str(run_dir)

@@ -271,7 +271,16 @@ class _Recorder:
 
 
 def train(spec: RunSpec, db_path: str | Path, *, env_factory: Callable | None = None,
-          on_update: Callable[[dict], None] | None = None, quiet_stdout: bool = True) -> dict:
+          on_update: Callable[[dict], None] | None = None, quiet_stdout: bool = True, lock: bool = True) -> dict:
+    """Train ``spec`` holding its run lock (``lock=False``: the caller holds it); see :func:`_train`."""
+    if not lock:
+        return _train(spec, db_path, env_factory=env_factory, on_update=on_update, quiet_stdout=quiet_stdout)
+    with run_lock(spec.run_dir):
+        return _train(spec, db_path, env_factory=env_factory, on_update=on_update, quiet_stdout=quiet_stdout)
+
+
+def _train(spec: RunSpec, db_path: str | Path, *, env_factory: Callable | None = None,
+           on_update: Callable[[dict], None] | None = None, quiet_stdout: bool = True) -> dict:
     """Train ``spec`` to ``spec.total_updates`` (resuming from its newest checkpoint).
 
     The store row must exist (``Store.register_run``); this marks it running and records every
@@ -301,7 +310,8 @@ def train(spec: RunSpec, db_path: str | Path, *, env_factory: Callable | None = 
         row = store.get_run(spec.run_id) or {}
         prev_seconds = float(row.get("train_seconds") or 0.0) if start > 0 else 0.0
         samples_per_update = prof.num_envs * prof.num_steps_per_env
-        store.start_run(spec.run_id, git_commit=spec.git_commit, git_dirty=spec.git_dirty, resumed_from=start,
+        resumed = start if start < spec.total_updates else 0  # a finished run being evaluated is no resume
+        store.start_run(spec.run_id, git_commit=spec.git_commit, git_dirty=spec.git_dirty, resumed_from=resumed,
                         updates=start, samples=start * samples_per_update)
         if start >= spec.total_updates:
             return {"updates": start, "resumed_from": start, "seconds": 0.0}

@@ -115,6 +115,13 @@ def test_grid_variants_run_into_their_own_folders(here):
     mixes = sorted(json.loads(c)["train_cfg"]["algorithm"]["advantage_mix"] for c in runs["config_json"])
     assert mixes == ["normalised", "raw"]
     assert (here / "runs/toy_push/mc+ws/method.algorithm.advantage_mix=raw/seed0/checkpoints/model_2.pt").exists()
+    # the same sweep without --no-eval evaluates the finished runs (no retraining)
+    res = cgx("-c", str(cfg), "run", "--task", "toy_push", "--method", "mc+ws", "--seeds", "1", "--profile", "smoke",
+              "--set", "method.algorithm.advantage_mix=normalised,raw")
+    assert res.exit_code == 0, res.output
+    with Store("results.sqlite") as s:
+        assert s.episodes_df().groupby("run_id").size().tolist() == [4, 4]
+        assert s.runs_df()["resumes"].tolist() == [0, 0] and s.metrics_df()["update"].max() == 2
 
 
 BAD = [

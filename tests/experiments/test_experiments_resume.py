@@ -59,6 +59,10 @@ def test_sigkill_mid_sweep_then_rerun_finishes_every_run_exactly_once(tmp_path):
         assert proc.poll() is None, proc.stderr.read().decode()
         assert time.time() < deadline, "the sweep did not reach update 12"
         time.sleep(0.01)
+    from cgx.experiments.cli import status_rows
+
+    with Store(db) as s:
+        assert status_rows(s)[0]["shown_status"] == "running"  # its lock is held by a live process
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     with Store(db) as s:
@@ -66,8 +70,6 @@ def test_sigkill_mid_sweep_then_rerun_finishes_every_run_exactly_once(tmp_path):
         assert killed["status"] == "running" and 12 <= killed["updates"] < total
         (waiting,) = s.select_runs(seed=[1])  # registered up front, never started
         assert waiting["status"] == "pending" and waiting["updates"] == 0
-    from cgx.experiments.cli import status_rows
-
     with Store(db) as s:
         assert status_rows(s)[0]["shown_status"] == "interrupted"
     ckpts = sorted(int(p.stem.split("_")[1]) for p in (tmp_path / "runs/toy_push/mc+ws/seed0/checkpoints").glob("model_*.pt"))

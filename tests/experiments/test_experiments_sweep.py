@@ -47,7 +47,7 @@ def test_variants_get_their_own_folder_hash_and_overrides():
     assert {s.variant for s in specs} == {f"assets.contacts.count={n}" for n in (5, 25, 100)}
     assert len({s.config_hash for s in specs}) == 3  # seeds share a hash; the store keys (hash, seed)
     s = specs[0]
-    assert s.run_dir == str(Path("runs/box_push/mc+ws/assets.contacts.count=5/seed0"))
+    assert s.run_dir == str(Path("runs/box_push/mc+ws/assets.contacts.count=5/seed0").resolve())
     assert s.config().assets.contacts.count == 5 and s.total_updates == s.config().profiles["smoke"].updates
 
 
