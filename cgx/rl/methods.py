@@ -158,7 +158,8 @@ def build_train_cfg(method: str, profile: Any, overrides: Mapping[str, Any] | No
     """The complete rsl_rl ``OnPolicyRunner`` train_cfg for ``method`` under ``profile``.
 
     ``profile`` is a :class:`cgx.config.ProfileConfig`. ``overrides`` maps dotted keys of this
-    dict to values (``{"algorithm.advantage_mix": "raw"}``, as an ablation's ``set``); a key that
+    dict to values (``{"algorithm.advantage_mix": "raw"}``, as an ablation's ``set``); a key of
+    the algorithm may drop the ``algorithm.`` prefix (``{"advantage_mix": "raw"}``). A key that
     does not exist is an error, so a typo cannot pass silently.
     """
     preset = get_preset(method)
@@ -195,6 +196,9 @@ def build_train_cfg(method: str, profile: Any, overrides: Mapping[str, Any] | No
 
 def _set_dotted(cfg: dict, key: str, value: Any) -> None:
     parts = key.split(".")
+    # Short form for the algorithm's own keys: "advantage_mix" means "algorithm.advantage_mix".
+    if parts[0] not in cfg and parts[0] in cfg["algorithm"]:
+        parts = ["algorithm", *parts]
     node: Any = cfg
     for i, part in enumerate(parts):
         if not isinstance(node, dict) or part not in node:

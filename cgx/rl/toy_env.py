@@ -163,6 +163,9 @@ class ToyPushEnv:
         rewards = (groups * self.group_weights).sum(-1)
         return self.get_observations(), rewards, dones.long(), extras
 
+    def close(self) -> None:
+        """Nothing to release (torch tensors only); present for symmetry with the MuJoCo envs."""
+
     # -- internals ------------------------------------------------------------------------------
 
     def _uniform(self, n: int, lo: float, hi: float) -> torch.Tensor:
@@ -214,15 +217,16 @@ class ToyPushEnv:
                 "completion_time": e, "final_distance": e.clone(), "displacement": e.clone(), "max_tilt": e.clone()}
 
 
-_IGNORED_KWARGS = ("assets_root", "objects")
+_IGNORED_KWARGS = ("assets_root", "objects", "sim_threads")
 
 
 def make_env(config: Any = None, num_envs: int = 64, seed: int = 0, device: str = "cpu", **kwargs: Any) -> ToyPushEnv:
     """Registry entry for ``toy_push``.
 
     ``episode_length_s`` overrides the episode length (else ``config.tasks["toy_push"]`` if the
-    config has that task, else 10 s). ``assets_root`` / ``objects`` are accepted and ignored (the
-    toy has no assets); any other keyword must be a :class:`ToyPushParams` field.
+    config has that task, else 10 s). ``assets_root`` / ``objects`` / ``sim_threads`` are accepted
+    and ignored (the toy has no assets and no physics threads); any other keyword must be a
+    :class:`ToyPushParams` field.
     """
     params = ToyPushParams()
     tasks = getattr(config, "tasks", None) or {}

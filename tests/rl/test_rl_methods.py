@@ -42,6 +42,7 @@ def test_overrides_are_checked_keys():
                                                        "algorithm.group_schedules.exploration.to": 0.05})
     assert cfg["algorithm"]["advantage_mix"] == "raw"
     assert cfg["algorithm"]["group_schedules"]["exploration"]["to"] == 0.05
+    assert build_train_cfg("mc", ProfileConfig(), {"advantage_std_floor": 0.1})["algorithm"]["advantage_std_floor"] == 0.1
     # Presets are not mutated by overrides.
     assert PRESETS["mc+ws"].schedules["exploration"]["to"] == 0.01
     with pytest.raises(CgxError, match="no key 'advantage_mixx'"):
