@@ -167,6 +167,42 @@ def schedule_cmd(
     run()
 
 
+@report_app.command("goals")
+def goals_cmd(
+    ctx: typer.Context,
+    db: Optional[Path] = DB,
+    out: Optional[Path] = OUT,
+    task: list[str] = TASK,
+    method: list[str] = METHOD,
+    variant: Optional[list[str]] = VARIANT,
+    profile: Optional[str] = PROFILE,
+    checkpoint: Optional[int] = CHECKPOINT,
+    seed: Optional[int] = typer.Option(None, "--seed", help="Which seed's run (default: the lowest)."),
+    goals: int = typer.Option(8, "--goals", min=1, help="Goals on the circle."),
+    radius: float = typer.Option(1.5, "--radius", min=0.1, help="Circle radius (m) around the object."),
+    assets: Optional[Path] = typer.Option(None, "--assets", help="Assets folder (default: the run's assets.out)."),
+) -> None:
+    """Qualitative top view: robot and object fixed, goals on a circle around the object, the object's and base's paths of one episode per goal (MC+WS by default; needs the run's checkpoint and assets)."""
+    from cgx.console import user_errors
+
+    @user_errors
+    def run() -> None:
+        import torch
+
+        from cgx.report import reports
+        from cgx.report.data import Store
+
+        torch.set_num_threads(1)
+        db_, out_ = _paths(ctx, db, out)
+        sel = _selection(task, method, variant, profile, False, checkpoint)
+        kwargs = {"assets_root": assets} if assets is not None else None
+        with Store(db_) as store:
+            report = reports.build_goals(store, sel, n_goals=goals, radius=radius, seed=seed, env_kwargs=kwargs)
+        _emit(report, out_)
+
+    run()
+
+
 @report_app.command("all")
 def all_cmd(
     ctx: typer.Context,
@@ -290,6 +326,38 @@ def play_cmd(
     go()
 
 
+def demo_cmd(
+    ctx: typer.Context,
+    out: Path = typer.Option(Path("cgx-demo"), "--out", help="Folder for the demo's assets, runs, store and reports."),
+    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", min=1, help="Runs in parallel (default: min(2, CPUs))."),
+) -> None:
+    """The whole pipeline in minutes: a small box set, the smoke profile for every method on box pushing with 2 seeds, evaluation, fig5 and the table. Smoke numbers show the pipeline, not the paper's result."""
+    from cgx.console import user_errors
+
+    @user_errors
+    def go() -> None:
+        import os
+
+        from cgx.console import console
+        from cgx.report import demo
+
+        obj = ctx.find_root().obj or {}
+        n = jobs or max(1, min(2, os.cpu_count() or 1))
+        console.print(f"[bold]cgx demo[/] -> {out}/  ({demo.PROFILE} profile, {len(demo.METHODS)} methods x "
+                      f"{demo.SEEDS} seeds on {demo.TASK})", highlight=False, soft_wrap=True)
+        result = demo.run_demo(out, obj.get("config"), list(obj.get("set", []) or []), n,
+                               echo=lambda line: console.print(f"[dim]{line}[/]", highlight=False, soft_wrap=True))
+        times = ", ".join(f"{k} {v:.0f} s" for k, v in result["seconds"].items())
+        console.print(f"\n[bold]done in {result['total']:.0f} s[/] ({times})", highlight=False, soft_wrap=True)
+        rep = result["reports"]
+        console.print(f"figures: {rep / 'fig5.png'}, {rep / 'table.md'}", highlight=False, soft_wrap=True)
+        console.print(f"[yellow]{demo.NOTICE}[/]", highlight=False, soft_wrap=True)
+        console.print("The real experiment:\n  " + "\n  ".join(demo.REAL_COMMANDS), highlight=False, soft_wrap=True)
+
+    go()
+
+
 def register(app: typer.Typer) -> None:
     app.add_typer(report_app, name="report")
     app.command("play")(play_cmd)
+    app.command("demo")(demo_cmd)

@@ -339,4 +339,49 @@ def table(header: list[str], rows: list[list[str]], title: str, group_col: int |
     return fig
 
 
-__all__ = ["style", "new_figure", "fig5", "curves", "schedule", "dishwasher", "stats", "table", "label"]
+
+
+# ---------------------------------------------------------------------------------------------
+# Goals: the qualitative top view
+# ---------------------------------------------------------------------------------------------
+
+
+@styled
+def goals(paths: pd.DataFrame, goal_xy: np.ndarray, robot_pose: Sequence[float], success_radius: float, info: str):
+    """Top view: goal discs on a circle (one colour each), the object's path (solid) and the base's
+    path (dashed) towards each goal, the fixed start poses; a cross marks a goal not reached."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Circle, FancyArrow, Rectangle
+
+    import matplotlib
+
+    fig = new_figure(3.6, 3.9)
+    ax = fig.subplots()
+    ax.grid(True, axis="both")
+    n = len(goal_xy)
+    cmap = matplotlib.colormaps["tab10" if n <= 10 else "hsv"]
+    for g in range(n):
+        c = cmap(g) if n <= 10 else cmap(g / n)
+        d = paths[paths["goal"] == g].sort_values("step")
+        ax.add_patch(Circle(goal_xy[g], success_radius, color=c, alpha=0.35, lw=0))
+        ax.plot(d["object_x"], d["object_y"], color=c, lw=1.4)
+        ax.plot(d["base_x"], d["base_y"], color=c, lw=0.9, ls=(0, (3, 2)), alpha=0.9)
+        if len(d) and d["outcome"].iloc[0] != "success":
+            ax.plot(d["object_x"].iloc[-1], d["object_y"].iloc[-1], "x", color=c, ms=5, mew=1.2)
+    ax.add_patch(Rectangle((-0.15, -0.15), 0.3, 0.3, color="#555555", alpha=0.8, lw=0, zorder=3))
+    x, y, yaw = robot_pose
+    ax.add_patch(FancyArrow(x, y, 0.3 * np.cos(yaw), 0.3 * np.sin(yaw), width=0.06, color="#222222", zorder=3))
+    lim = float(np.abs(goal_xy).max() + 0.5)
+    lim = max(lim, float(np.abs(paths[["object_x", "object_y", "base_x", "base_y"]].to_numpy()).max()) + 0.2)
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(info, fontsize=6, color="#555555", loc="left")
+    handles = [Line2D([], [], color="#333333", lw=1.4, label="object path"),
+               Line2D([], [], color="#333333", lw=0.9, ls=(0, (3, 2)), label="base path"),
+               Line2D([], [], color="#333333", marker="x", ls="", label="goal not reached")]
+    ax.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 1.06), ncol=3, frameon=False)
+    fig.tight_layout()
+    return fig

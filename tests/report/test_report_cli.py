@@ -253,3 +253,32 @@ def test_write_leaves_nothing_half_written(tmp_path):
     with pytest.raises(RuntimeError):
         write(Report("fig5", pd.DataFrame({"a": [1]}), Broken()), tmp_path)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_goals_figure_and_rollout_guard(tmp_path):
+    from cgx.report import figures
+    from cgx.report.reports import Report, goal_rollout, write
+
+    goals = np.array([[1.5, 0.0], [0.0, 1.5], [-1.5, 0.0], [0.0, -1.5]])
+    rows = []
+    for g, (gx, gy) in enumerate(goals):
+        for s in range(20):
+            f = s / 19
+            rows.append({"goal": g, "step": s, "object_x": 0.9 * f * gx, "object_y": 0.9 * f * gy,
+                         "base_x": -1.2 + f * (gx - 1.2) * 0.8, "base_y": 0.8 * f * gy,
+                         "outcome": "success" if g % 2 == 0 else "timeout"})
+    paths = pd.DataFrame(rows)
+    fig = figures.goals(paths, goals, (-1.2, 0.0, 0.0), 0.2, "synthetic")
+    write(Report("goals", paths, fig), tmp_path)
+    assert_figure(tmp_path, "goals")
+
+    from cgx.rl.toy_env import make_env
+
+    with pytest.raises(Exception, match="reset_with"):
+        goal_rollout(make_env(None, num_envs=2, seed=0), None, goals[:2], (-1.2, 0.0, 0.0))
+
+
+def test_goals_report_without_runs_is_one_line(tmp_path):
+    db = write_sql(tmp_path / "r.sqlite", {("box_push", "ppo", ""): [counts(10)]}, dishwasher=False, metrics=False)
+    r = runner.invoke(app, ["report", "goals", "--db", str(db), "--out", str(tmp_path / "o")])
+    assert r.exit_code == 2 and "no runs" in r.stderr and "mc+ws" in r.stderr
