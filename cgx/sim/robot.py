@@ -223,12 +223,20 @@ def add_robot(spec: mujoco.MjSpec, p: RobotParams = DEFAULT_PARAMS) -> None:
 
 
 def scale_constants(p: RobotParams = DEFAULT_PARAMS):
-    """Tensors :func:`scale_actions` needs (cache them: building tensors costs more than using them)."""
+    """(offset, scale_up, scale_down) per action dimension: ctrl = offset + a * (up if a >= 0 else down).
+
+    Cache them: building tensors costs more than using them.
+    """
     import torch
 
     rng = torch.tensor(p.joint_ranges, dtype=torch.float64)
     q0 = torch.tensor(p.default_arm, dtype=torch.float64)
-    return q0, rng[:, 1] - q0, q0 - rng[:, 0]
+    lo, hi = p.height_range
+    h0 = p.nominal_height
+    off = torch.cat([torch.tensor([0.0, 0.0, 0.0, h0], dtype=torch.float64), q0])
+    up = torch.cat([torch.tensor([p.vx_max, p.vy_max, p.wz_max, hi - h0], dtype=torch.float64), rng[:, 1] - q0])
+    down = torch.cat([torch.tensor([p.vx_max, p.vy_max, p.wz_max, h0 - lo], dtype=torch.float64), q0 - rng[:, 0]])
+    return off, up, down
 
 
 def scale_actions(actions, yaw, p: RobotParams = DEFAULT_PARAMS, consts=None, cs=None):
@@ -240,17 +248,14 @@ def scale_actions(actions, yaw, p: RobotParams = DEFAULT_PARAMS, consts=None, cs
     """
     import torch
 
-    q0, up, down = consts if consts is not None else scale_constants(p)
+    off, up, down = consts if consts is not None else scale_constants(p)
     a = actions.to(torch.float64).clamp(-1.0, 1.0)
-    vx, vy = a[:, 0] * p.vx_max, a[:, 1] * p.vy_max
+    ctrl = off + a * torch.where(a >= 0, up, down)
     c, s = cs if cs is not None else (torch.cos(yaw), torch.sin(yaw))
-    lo, hi = p.height_range
-    h0 = p.nominal_height
-    ah = a[:, 3]
-    h = h0 + ah * torch.where(ah >= 0, hi - h0, h0 - lo)
-    aa = a[:, 4:10]
-    q = q0 + aa * torch.where(aa >= 0, up, down)
-    return torch.cat([torch.stack([c * vx - s * vy, s * vx + c * vy, a[:, 2] * p.wz_max, h], dim=1), q], dim=1)
+    vx, vy = ctrl[:, 0].clone(), ctrl[:, 1].clone()
+    ctrl[:, 0] = c * vx - s * vy
+    ctrl[:, 1] = s * vx + c * vy
+    return ctrl
 
 
 def reach(p: RobotParams = DEFAULT_PARAMS) -> float:

@@ -40,7 +40,7 @@ from tensordict import TensorDict
 
 from cgx.sim import robot as R
 from cgx.sim import scene as S
-from cgx.sim.kinematics import ArmFK, quat_rotate, rotate_about, tilt_deg
+from cgx.sim.kinematics import ArmFK, quat_axes_xy, quat_rotate, rotate_about, tilt_deg
 from cgx.sim.mdp import events, observations, outcomes, terminations
 
 GROUP_NAMES = ("task", "exploration", "regularisation")
@@ -172,12 +172,15 @@ class CgxVecEnv(VecEnv):
         for v, o in enumerate(objects):
             self.point_on_door[self.env_variant == v, : len(o.bodies)] = torch.tensor(o.bodies == "door")
         self.obj_radius = torch.tensor([objects[v].radius for v in self.env_variant.tolist()], dtype=torch.float64)
-        b, bd = info.base_qpos, info.base_dof
-        self._base_xyz, self._base_yaw = torch.tensor([b[0], b[1], b[3]]), int(b[2])
-        self._base_dxyz, self._base_dyaw = torch.tensor([bd[0], bd[1], bd[3]]), int(bd[2])
+        self._sl = _state_slices(info)
+        self._qvel_slice = slice(info.s_qvel, info.s_qvel + info.nv)
+        self._xy_mask = torch.tensor([1.0, 1.0, 0.0], dtype=torch.float64)
+        self.target_local = torch.zeros(N, 3, dtype=torch.float64)
+        self.target_on_door = torch.zeros(N, dtype=torch.bool)
         self._arange = torch.arange(N)
         self._scale_consts = R.scale_constants(params)
         self._zeros = torch.zeros(N, dtype=torch.float64)
+        self._gravity = torch.tensor([[0.0, 0.0, -1.0]], dtype=torch.float64).expand(N, 3)
         self._init_model_constants(base_models)
         if self.kind == "door":
             self._init_door(base_models)
@@ -283,7 +286,9 @@ class CgxVecEnv(VecEnv):
 
         # rewards: term x weight x dt, summed per group
         terms = torch.stack([t.func(self, **t.params) for t in self.spec.rewards], dim=1)
-        terms[bad] = 0.0
+        any_bad = bool(bad.any())
+        if any_bad:
+            terms[bad] = 0.0
         scaled = terms * self.term_weights * self.dt
         self.ep_sums += scaled
         groups = torch.zeros(N, 3, dtype=torch.float64).index_add_(1, self.term_groups, scaled)
@@ -340,51 +345,51 @@ class CgxVecEnv(VecEnv):
     def _diverged(self, t0: np.ndarray) -> torch.Tensor:
         """NaN/inf state, MuJoCo's internal instability reset (time jumps back), or exploding velocity."""
         st = self.state
-        finite = np.isfinite(st).all(axis=1)
-        expected = t0 + S.CONTROL_DT
-        reset_inside = np.abs(st[:, 0] - expected) > 0.5 * S.PHYSICS_DT
-        qv = st[:, self.info.s_qvel : self.info.s_qvel + self.info.nv]
+        finite = np.isfinite(st.sum(axis=1))  # a NaN/inf anywhere poisons the sum
+        reset_inside = np.abs(st[:, 0] - (t0 + S.CONTROL_DT)) > 0.5 * S.PHYSICS_DT
         with np.errstate(invalid="ignore"):
-            exploding = ~(np.abs(qv).max(axis=1) < 100.0)
+            exploding = ~(np.abs(st[:, self._qvel_slice]).max(axis=1) < 100.0)
         return torch.from_numpy(~finite | reset_inside | exploding)
 
     # ------------------------------------------------------------------ derived state
     def _update_derived(self) -> None:
-        """Kinematic quantities every term reads, from the state buffer (elementwise ops only)."""
-        info, st = self.info, self.state_t
-        qp = st[:, info.s_qpos : info.s_qpos + info.nq]
-        qv = st[:, info.s_qvel : info.s_qvel + info.nv]
-        self.base_pos = qp[:, self._base_xyz]
-        self.base_yaw = qp[:, self._base_yaw]
+        """Kinematic quantities every term reads, from the state buffer.
+
+        Elementwise ops on slices only (no fancy indexing, no batched 3x3 products): at N = 256 a
+        torch op costs ~1-2 us, an advanced index ~8 us and a batched matmul ~14 us.
+        """
+        st = self.state_t
+        sl = self._sl
+        base = st[:, sl["base_q"]]
+        self.base_pos = torch.stack([base[:, 0], base[:, 1], base[:, 3]], dim=1)
+        self.base_yaw = base[:, 2]
         self.yaw_cs = (torch.cos(self.base_yaw), torch.sin(self.base_yaw))
-        self.base_lin_vel = qv[:, self._base_dxyz]
-        self.base_yaw_rate = qv[:, self._base_dyaw]
-        self.arm_q = qp[:, info.arm_qpos]
-        self.arm_dq = qv[:, info.arm_dof]
+        bv = st[:, sl["base_v"]]
+        self.base_lin_vel = torch.stack([bv[:, 0], bv[:, 1], bv[:, 3]], dim=1)
+        self.base_yaw_rate = bv[:, 2]
+        self.arm_q = st[:, sl["arm_q"]]
+        self.arm_dq = st[:, sl["arm_v"]]
         self.ee_pos = self.fk.site_position(self.base_pos, self.base_yaw, self.arm_q)
-        pts = self.points[self._arange, self.target_idx]
+        pts = self.target_local
         if self.kind == "free":
-            self.obj_pos = qp[:, info.obj_qpos[:3]]
-            self.obj_quat = qp[:, info.obj_qpos[3:7]]
-            self.obj_vel = qv[:, info.obj_dof[:3]]
-            self.obj_ang_vel = quat_rotate(self.obj_quat, qv[:, info.obj_dof[3:6]])
+            self.obj_pos = st[:, sl["obj_pos"]]
+            self.obj_quat = st[:, sl["obj_quat"]]
+            self.obj_vel = st[:, sl["obj_linvel"]]
+            self.obj_ang_vel = quat_rotate(self.obj_quat, st[:, sl["obj_angvel"]])
             self.obj_tilt = tilt_deg(self.obj_quat)
             self.target_pos = self.obj_pos + quat_rotate(self.obj_quat, pts)
-            err = self.goal - self.obj_pos
-            err[:, 2] = 0.0
-            self.goal_err = err
+            self.goal_err = (self.goal - self.obj_pos) * self._xy_mask
         else:
-            q = qp[:, info.obj_qpos[0]]
-            dq = qv[:, info.obj_dof[0]]
+            q = st[:, sl["door_q"]]
+            dq = st[:, sl["door_v"]]
             self.door_angle = q
             self.obj_pos = self._door_point(self.door_handle0, q)
             self.obj_ang_vel = self.door_axis * dq[:, None]
             self.obj_vel = torch.linalg.cross(self.obj_ang_vel, self.obj_pos - self.door_anchor, dim=1)
             self.obj_quat = _quat_mul(_axis_angle_quat(self.door_axis, q), self.door_quat0)
             self.obj_tilt = self._zeros
-            on_door = self.point_on_door[self._arange, self.target_idx]
             pw_door = self._door_point(self.door_pos0 + quat_rotate(self.door_quat0, pts), q)
-            self.target_pos = torch.where(on_door[:, None], pw_door, pts)  # casing points: casing frame = world
+            self.target_pos = torch.where(self.target_on_door[:, None], pw_door, pts)  # casing frame = world
             self.goal_err = self.goal - self.obj_pos
 
     def joint_limit_fraction(self) -> torch.Tensor:
@@ -395,9 +400,28 @@ class CgxVecEnv(VecEnv):
         return near.to(torch.float64).mean(dim=1)
 
     def _compute_obs(self) -> TensorDict:
-        pol = torch.cat([f(self) for f in observations.POLICY], dim=1).float()
-        crit = torch.cat([pol.double()] + [f(self) for f in observations.CRITIC_EXTRA], dim=1).float()
-        return TensorDict({"policy": pol, "critic": crit}, batch_size=[self.num_envs])
+        """The policy and critic groups: the terms of cgx.sim.mdp.observations, fused.
+
+        Equal to concatenating ``observations.POLICY`` (+ ``CRITIC_EXTRA``) term by term (a test
+        checks it), but every world-to-base rotation happens in one batched op over the 8 vectors.
+        """
+        c, s = self.yaw_cs
+        c0, c1 = quat_axes_xy(self.obj_quat)
+        vecs = torch.stack([self.base_lin_vel, self.obj_pos - self.base_pos, c0, c1, self.goal_err, self.obj_vel,
+                            self.obj_ang_vel, self.target_pos - self.base_pos], dim=1)  # (N, 8, 3)
+        x, y = vecs[:, :, 0], vecs[:, :, 1]
+        c, s = c[:, None], s[:, None]
+        rot = torch.stack([c * x + s * y, c * y - s * x, vecs[:, :, 2]], dim=2)  # (N, 8, 3) base frame
+        pol = torch.cat([self.arm_q - self.arm_q_default, self.arm_dq, self._gravity, rot[:, 0],
+                         self.base_yaw_rate[:, None], self.base_pos[:, 2:3], self.actions, rot[:, 1:5].flatten(1)], dim=1)
+        crit = torch.cat([pol, rot[:, 5:8].flatten(1), self.obj_mass[:, None], self.obj_friction[:, None]], dim=1)
+        return TensorDict({"policy": pol.float(), "critic": crit.float()}, batch_size=[self.num_envs])
+
+    def _compute_obs_terms(self) -> TensorDict:
+        """Reference: the observation groups term by term (slow; tests compare it to _compute_obs)."""
+        pol = torch.cat([f(self) for f in observations.POLICY], dim=1)
+        crit = torch.cat([pol] + [f(self) for f in observations.CRITIC_EXTRA], dim=1)
+        return TensorDict({"policy": pol.float(), "critic": crit.float()}, batch_size=[self.num_envs])
 
     # ------------------------------------------------------------------ episodes and resets
     def _episode_records(self, ids: torch.Tensor) -> dict[str, torch.Tensor]:
@@ -491,6 +515,8 @@ class CgxVecEnv(VecEnv):
         self.state_t[ids] = st
         # exploration target and physics randomisation
         self.target_idx[ids] = as64(contact_index).long() if contact_index is not None else events.choose(self.npoints[ids], g)
+        self.target_local[ids] = self.points[ids, self.target_idx[ids]]
+        self.target_on_door[ids] = self.point_on_door[ids, self.target_idx[ids]]
         fr = as64(friction) if friction is not None else events.uniform(*sp.friction_range, n, g)
         ms = as64(mass) if mass is not None else events.uniform(*sp.mass_range, n, g)
         bm = self.base_mass0 + events.uniform(-sp.base_mass_delta, sp.base_mass_delta, n, g)
@@ -551,6 +577,26 @@ class CgxVecEnv(VecEnv):
         if self.rollout is not None:
             self.rollout.close()
             self.rollout = None
+
+
+def _state_slices(info: S.SceneInfo) -> dict[str, Any]:
+    """Contiguous slices (or ints) into a full-physics state row for each quantity the env reads."""
+
+    def run(idx, off):
+        idx = np.asarray(idx) + off
+        if not (np.diff(idx) == 1).all():
+            raise ValueError(f"state indices {idx} are not contiguous")
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+
+    q, v = info.s_qpos, info.s_qvel
+    out = {"base_q": run(info.base_qpos, q), "base_v": run(info.base_dof, v), "arm_q": run(info.arm_qpos, q),
+           "arm_v": run(info.arm_dof, v)}
+    if info.kind == "free":
+        out.update(obj_pos=run(info.obj_qpos[:3], q), obj_quat=run(info.obj_qpos[3:], q),
+                   obj_linvel=run(info.obj_dof[:3], v), obj_angvel=run(info.obj_dof[3:], v))
+    else:
+        out.update(door_q=int(info.obj_qpos[0] + q), door_v=int(info.obj_dof[0] + v))
+    return out
 
 
 def _axis_angle_quat(axis: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:

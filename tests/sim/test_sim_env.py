@@ -240,3 +240,33 @@ def test_dishwasher_env_records_joint_limit_fraction(make):
     assert "joint_limit_fraction" in ep
     assert ep["joint_limit_fraction"].min() >= 1 / 6 - 1e-6 and ep["joint_limit_fraction"].max() <= 1.0
     assert [OUTCOMES[o] for o in ep["outcome"].tolist()] == ["missed_contact"] * 2
+
+
+@pytest.mark.parametrize("task", ["chair_transport", "dishwasher_open"])
+def test_fused_observations_equal_the_term_functions(make, task):
+    env = make(task, num_envs=4, seed=2)
+    g = torch.Generator().manual_seed(5)
+    for _ in range(15):
+        env.step(torch.rand(4, 10, generator=g) * 2 - 1)
+    fused, ref = env._compute_obs(), env._compute_obs_terms()
+    assert torch.allclose(fused["policy"], ref["policy"], atol=1e-6)
+    assert torch.allclose(fused["critic"], ref["critic"], atol=1e-6)
+
+
+def test_arm_kinematics_match_mujoco(sim_assets):
+    from cgx.assets.library import load_set
+    from cgx.sim import kinematics as K
+    from cgx.sim import scene
+
+    m = scene.compile_scene(load_set(sim_assets[1], "boxes")[0].xml_path)
+    info = scene.scene_info(m)
+    d = mujoco.MjData(m)
+    fk = K.ArmFK(m)
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        d.qpos[info.arm_qpos] = rng.uniform(-2, 2, 6)
+        d.qpos[info.base_qpos] = [rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-3, 3), rng.uniform(0.35, 0.6)]
+        mujoco.mj_forward(m, d)
+        b = d.qpos[info.base_qpos]
+        got = fk.site_position(torch.tensor([[b[0], b[1], b[3]]]), torch.tensor([b[2]]), torch.tensor(d.qpos[info.arm_qpos])[None])
+        assert np.allclose(got[0].numpy(), d.site_xpos[m.site("ee").id], atol=1e-12)

@@ -1,0 +1,61 @@
+"""A random-policy rollout of an env with throughput against bare ``mujoco.rollout`` (``cgx env check``).
+
+The ratio compares, in the same process on the same models and buffers, a full env step (actions ->
+controls, physics, kinematics, observations, rewards, terminations, outcomes, resets) with the bare
+physics call (``Rollout.rollout`` for every structure group + copying the last substep's state back).
+The two are timed in alternating blocks so that load from other processes hits both alike.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import torch
+
+
+def random_rollout(env: Any, steps: int, seed: int = 0, block: int = 10, progress: Any = None) -> dict:
+    """Step ``env`` with uniform random actions in [-1, 1]; returns dims, reward-group means,
+    outcome counts and throughput (``env_steps_per_s``, ``raw_steps_per_s``, ``ratio``)."""
+    from cgx.sim.tasks import OUTCOMES
+
+    g = torch.Generator().manual_seed(seed)
+    n = env.num_envs
+    obs = env.get_observations()
+    group_sum = torch.zeros(3, dtype=torch.float64)
+    counts = {o: 0 for o in OUTCOMES}
+    env_time = raw_time = 0.0
+    done_steps = 0
+    while done_steps < steps:
+        k = min(block, steps - done_steps)
+        acts = [torch.rand(n, env.num_actions, generator=g) * 2 - 1 for _ in range(k)]
+        t = time.perf_counter()
+        for a in acts:
+            _, _, _, ex = env.step(a)
+            group_sum += ex["reward_groups"].double().mean(0)
+            for o in ex["episodes"]["outcome"].tolist():
+                counts[OUTCOMES[o]] += 1
+        env_time += time.perf_counter() - t
+        raw_time += env.raw_rollout_seconds(k)
+        done_steps += k
+        if progress is not None:
+            progress(k)
+    env_sps = steps * n / env_time
+    raw_sps = steps * n / raw_time
+    return {
+        "task": env.cfg.get("task"),
+        "num_envs": n,
+        "steps": steps,
+        "sim_threads": getattr(env, "nthread", 1),
+        "num_actions": env.num_actions,
+        "obs_dims": {k: int(v.shape[1]) for k, v in obs.items()},
+        "objects": len(env.objects),
+        "structure_groups": len(env.groups),
+        "max_episode_length": int(env.max_episode_length),
+        "reward_group_means": dict(zip(env.group_names, (group_sum / steps).tolist())),
+        "outcomes": counts,
+        "physics_resets": int(env.physics_resets_total),
+        "env_steps_per_s": env_sps,
+        "raw_steps_per_s": raw_sps,
+        "ratio": env_sps / raw_sps,
+    }
