@@ -63,7 +63,7 @@ def parts_adde(p) -> list[Part]:
     r, splay, tilt = p["leg_radius"], np.radians(p["splay_deg"]), np.radians(p["back_tilt_deg"])
     inset = 0.03
     parts = [Part("box", (D / 2, W / 2, ts / 2), (0, 0, hs - ts / 2), role="seat")]
-    z_top = hs - ts / 2  # legs end inside the seat
+    z_top = hs - r - 0.002  # the legs' rounded ends stay inside the seat (r + 2 mm <= its thickness)
     tops = []
     for sx in (1, -1):
         for sy in (1, -1):
@@ -189,7 +189,7 @@ def parts_lovbacken(p) -> list[Part]:
     verts = np.concatenate([np.c_[outline, np.full(len(outline), H - t)], np.c_[outline, np.full(len(outline), H)]])
     parts = [Part("mesh", vertices=verts, role="top")]
     splay = np.radians(p["splay_deg"])
-    z_top = H - t / 2
+    z_top = H - r - 0.002  # the rounded leg end stays below the top surface (a joint shows underneath)
     feet_xy = [(0.55 * a, 0.0), (-0.45 * a, 0.45 * b * (1 - 0.45**2)), (-0.45 * a, -0.45 * b * (1 - 0.45**2))]
     for x, y in feet_xy:
         top = np.array([x, y, z_top])

@@ -27,7 +27,7 @@ import numpy as np
 from cgx.errors import CgxError
 
 # Bump when a generator's output changes for the same config: cached sets are then rebuilt.
-GENERATOR_VERSION = "1"
+GENERATOR_VERSION = "2"
 
 SET_NAMES = ("boxes", "chairs-procedural", "chairs-ikea-style", "dishwasher")
 HASHED_FILES_EXCLUDE = {"meta.json", "preview.png"}

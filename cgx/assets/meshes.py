@@ -163,7 +163,8 @@ def convex_pieces(mesh, opts: ImportOptions) -> list[np.ndarray]:
         if len(comp.faces) < 4:
             continue
         hull = _safe_hull(comp.vertices)
-        if hull is None:
+        if hull is None:  # let MuJoCo's own check say why the piece is unusable
+            pieces.append(np.asarray(comp.vertices, dtype=np.float64))
             continue
         if comp.is_watertight and comp.volume >= CONVEX_TOL * hull.volume:
             pieces.append(np.asarray(hull.vertices))
@@ -204,26 +205,17 @@ def thicken(points: np.ndarray) -> np.ndarray:
 
 
 def check_piece(points: np.ndarray, label: str) -> None:
-    """MuJoCo must accept the convex piece as a mesh (colocated vertices etc. are rejected)."""
-    import tempfile
-
+    """MuJoCo must accept the convex piece as a mesh (it rejects colocated or coplanar points)."""
     import mujoco
 
-    from cgx.assets.files import write_obj
-
-    hull = _safe_hull(points)
-    with tempfile.TemporaryDirectory() as d:
-        f = Path(d) / "piece.obj"
-        if hull is None:
-            raise CgxError(f"{label}: MuJoCo rejects a part: cannot compute its convex hull (colocated points)")
-        write_obj(f, hull.vertices, hull.faces)
-        xml = (f'<mujoco><asset><mesh name="m" file="{f}"/></asset><worldbody><body><freejoint/>'
-               f'<geom type="mesh" mesh="m" mass="1"/></body></worldbody></mujoco>')
-        try:
-            mujoco.MjModel.from_xml_string(xml)
-        except Exception as err:
-            msg = str(err).strip().splitlines()[0] if str(err).strip() else err.__class__.__name__
-            raise CgxError(f"{label}: MuJoCo rejects a part: {msg.removeprefix('Error: ')}") from None
+    verts = " ".join(f"{x:.9g}" for x in np.asarray(points, dtype=np.float64).ravel())
+    xml = (f'<mujoco><asset><mesh name="m" vertex="{verts}"/></asset><worldbody><body><freejoint/>'
+           f'<geom type="mesh" mesh="m" mass="1"/></body></worldbody></mujoco>')
+    try:
+        mujoco.MjModel.from_xml_string(xml)
+    except Exception as err:
+        msg = str(err).strip().splitlines()[0] if str(err).strip() else err.__class__.__name__
+        raise CgxError(f"{label}: MuJoCo rejects a part: {msg.removeprefix('Error: ')}") from None
 
 
 def object_spec_from_paths(path: Path, set_name: str, name: str, opts: ImportOptions):
