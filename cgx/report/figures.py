@@ -137,10 +137,13 @@ def fig5(rates: pd.DataFrame, outcomes: Sequence[str], subtitles: dict[str, str]
 # ---------------------------------------------------------------------------------------------
 
 CURVE_TITLES = {
-    "success_rate": "success rate",
-    "reward/task": "task return",
-    "reward/exploration": "exploration return",
-    "reward/regularisation": "regularisation return",
+    "success_rate": "success rate (training)",
+    "log/Episode_Group/task": "task return",
+    "log/Episode_Group/exploration": "exploration return",
+    "log/Episode_Group/regularisation": "regularisation return",
+    "reward/task": "task reward per step",
+    "reward/exploration": "exploration reward per step",
+    "reward/regularisation": "regularisation reward per step",
 }
 
 

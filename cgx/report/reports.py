@@ -25,6 +25,7 @@ from cgx.sim.tasks import OUTCOMES
 # collision (cgx's addition) only where it occurred.
 FIG5_OUTCOMES = ("success", "missed_contact", "tipover", "timeout")
 CURVE_METRICS = ("success_rate", "reward/task", "reward/exploration", "reward/regularisation")
+EPISODE_GROUP = "log/Episode_Group/"  # the env's per-episode group sums, as logged by the trainer
 WEIGHT_GROUPS = ("task", "exploration", "regularisation")
 REPORTS = ("fig5", "table", "curves", "schedule", "goals", "dishwasher", "stats")
 
@@ -159,36 +160,47 @@ def build_table(store: Store, sel: Selection) -> Report:
 
 
 def build_curves(store: Store, sel: Selection) -> Report:
-    m = store.metrics(sel, names=list(CURVE_METRICS) + ["samples"])
-    metrics = [k for k in CURVE_METRICS if (m["name"] == k).any()]
+    """Success rate and each group's return against samples. The group return is the env's
+    episode sum (``log/Episode_Group/<g>``, mean over the episodes that ended in the update) where
+    logged, else the mean per-step group reward (``reward/<g>``)."""
+    wanted = ["success_rate", "samples"] + [f"{p}{g}" for g in WEIGHT_GROUPS for p in (EPISODE_GROUP, "reward/")]
+    m = store.metrics(sel, names=wanted)
+    present = set(m["name"])
+    metrics = ["success_rate"] if "success_rate" in present else []
+    for g in WEIGHT_GROUPS:
+        for name in (f"{EPISODE_GROUP}{g}", f"reward/{g}"):
+            if name in present:
+                metrics.append(name)
+                break
     if not metrics:
         raise CgxError(f"{store.path}: the selected runs logged none of {', '.join(CURVE_METRICS)}")
-    wide = m.pivot_table(index=["run_id", "update"], columns="name", values="value", aggfunc="last").reset_index()
-    wide = wide.merge(m.drop_duplicates("run_id")[["run_id"] + GROUP + ["seed", "profile"]], on="run_id")
-    use_samples = "samples" in wide.columns and wide["samples"].notna().any()
+    use_samples = bool((m["name"] == "samples").any())
     x_col = "samples" if use_samples else "update"
-    rows = []
-    for keys, g in wide.groupby(GROUP + ["update"], sort=False):
-        x = float(g[x_col].mean())
-        for k in metrics:
-            v = g[k].dropna()
-            if v.empty:
-                continue
-            rows.append(dict(zip(GROUP + ["update"], keys), metric=k, x=x, mean=float(v.mean()),
-                             std=float(v.std(ddof=1)) if len(v) > 1 else np.nan, n_seeds=int(len(v))))
-    data = _ordered(pd.DataFrame(rows))
-    data = data.sort_values(["metric", "update"], kind="stable").pipe(_ordered)
+    # Vectorised over (group, update): per-seed values first, then mean/std/count across seeds.
+    vals = m[m["name"].isin(metrics)]
+    g = vals.groupby(GROUP + ["name", "update"], sort=False)["value"]
+    data = pd.concat([g.mean().rename("mean"), g.std(ddof=1).rename("std"), g.count().rename("n_seeds")],
+                     axis=1).reset_index()
+    data = data.rename(columns={"name": "metric"})
+    if use_samples:
+        xs = m[m["name"] == "samples"].groupby(GROUP + ["update"])["value"].mean().rename("x").reset_index()
+        data = data.merge(xs, on=GROUP + ["update"], how="left")
+    else:
+        data["x"] = data["update"].astype(float)
+    data = _ordered(data)
+    data["_m"] = [metrics.index(k) for k in data["metric"]]
+    data = data.sort_values(["_m", "update"], kind="stable").drop(columns="_m").pipe(_ordered)
     data["x_is"] = x_col
-    data["profile"] = wide["profile"].iloc[0]
+    data["profile"] = m["profile"].iloc[0]
     data = data[["task", "method", "variant", "label", "metric", "update", "x", "x_is", "mean", "std", "n_seeds", "profile"]]
-    seeds = wide.groupby(GROUP)["seed"].nunique()
+    seeds = m.groupby(GROUP)["seed"].nunique()
     subs = {}
-    for t in wide["task"].unique():
-        s = seeds.loc[t] if t in seeds.index.get_level_values(0) else seeds
+    for t in m["task"].unique():
+        s = seeds.loc[t]
         n = f"{s.min()}" if s.min() == s.max() else f"{s.min()}-{s.max()}"
-        subs[t] = f"profile {wide['profile'].iloc[0]} · {n} seed{'s' if s.max() > 1 else ''} · mean ± std over seeds"
+        subs[t] = f"profile {m['profile'].iloc[0]} · {n} seed{'s' if s.max() > 1 else ''} · mean ± std over seeds"
     fig = figures.curves(data, metrics, "samples" if use_samples else "update", subs)
-    notes = _missing_tasks(sel, list(wide["task"].unique()))
+    notes = _missing_tasks(sel, list(m["task"].unique()))
     if not use_samples:
         notes.append("no 'samples' metric in the store: curves are against the update index")
     return Report("curves", data, fig, notes=notes)
@@ -225,7 +237,7 @@ def build_schedule(store: Store | None, sel: Selection, methods: list[str], tota
             g = m.groupby(["method", "variant", "group", "update"], sort=False)["value"]
             data = g.mean().rename("weight").reset_index()
             data["n_runs"] = g.size().to_numpy()
-            data["spread"] = g.agg(lambda v: float(v.max() - v.min())).to_numpy()
+            data["spread"] = (g.max() - g.min()).to_numpy()
             if (data["spread"] > 1e-9).any():
                 notes.append("weights differ between runs of one method (e.g. between tasks); the mean is plotted")
             data["source"] = "metrics"

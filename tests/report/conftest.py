@@ -91,7 +91,7 @@ def _rows(spec: dict, dishwasher: bool, metrics: bool):
                 for u in range(UPDATES):
                     vals = {"success_rate": curve(methods.index(method), seed, u), "samples": (u + 1) * 128.0,
                             "reward/task": 1.0 * u + seed, "reward/exploration": 0.5 + seed,
-                            "reward/regularisation": -0.1 * u}
+                            "reward/regularisation": -0.1 * u, "log/Episode_Group/task": 10.0 * u + seed}
                     vals.update({f"weight/{g}": w for g, w in weights(method, u).items()})
                     m.append((u, vals))
             yield {"task": task, "method": method, "variant": variant, "seed": seed}, eps, m

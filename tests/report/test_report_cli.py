@@ -104,7 +104,10 @@ def test_curves_mean_and_std_over_seeds(synth_db, tmp_path):
     assert np.allclose(s["mean"], 0.05 * s["update"] + 0.02)
     assert np.allclose(s["std"], 0.02)
     assert np.allclose(s["x"], (s["update"] + 1) * 128) and (s["x_is"] == "samples").all()
-    assert set(df["metric"]) == {"success_rate", "reward/task", "reward/exploration", "reward/regularisation"}
+    # the episode return where the trainer logged it (task), else the per-step group reward
+    assert set(df["metric"]) == {"success_rate", "log/Episode_Group/task", "reward/exploration", "reward/regularisation"}
+    ret = df[(df["task"] == "box_push") & (df["label"] == "MC") & (df["metric"] == "log/Episode_Group/task")]
+    assert np.allclose(ret["mean"], 10.0 * ret["update"] + 1.0) and np.allclose(ret["std"], 1.0)
 
 
 def test_schedule_from_metrics(synth_db, tmp_path):

@@ -185,3 +185,13 @@ def test_play_cli_end_to_end(tmp_path):
                          timeout=600)
     assert res.returncode == 0, res.stderr[-3000:]
     assert (tmp_path / "exp2" / "policy.pt").exists()
+
+
+def test_no_gl_backend_is_one_clear_line(tmp_path, monkeypatch):
+    monkeypatch.setattr(playback, "probe_gl", lambda backend, timeout=60.0: False)
+    for value in ("", "egl"):
+        monkeypatch.setenv("MUJOCO_GL", value)
+        with pytest.raises(CgxError, match="libosmesa6"):
+            playback.select_gl_backend()
+    r = runner.invoke(app, ["play", "1", "--db", str(tmp_path / "r.sqlite"), "--video", str(tmp_path / "v.gif")])
+    assert r.exit_code == 2 and "OpenGL" in r.stderr and len(r.stderr.strip().splitlines()) == 1
