@@ -77,6 +77,9 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
         raise CgxError(f"--executor {executor!r}: must be one of {', '.join(EXECUTORS)}")
     if jobs < 1:
         raise CgxError(f"--jobs {jobs}: must be at least 1")
+    if executor == "slurm" and shutil.which("sbatch") is None:
+        raise CgxError("--executor slurm: sbatch is not on PATH (run on a Slurm login node; "
+                       "--executor submitit-local runs the same path on this machine)")
     raw, source = _base_raw(ctx)
     runs_root, db_path = _paths(raw, source, runs_dir, db)
     from cgx.config import from_raw
@@ -137,9 +140,10 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
         with SweepProgress(db_path, info) as prog:
             results = execute(todo, db_path, executor=executor, jobs=jobs, no_eval=no_eval,
                               folder=runs_root / ".submitit", slurm=slurm, poll=prog.poll)
-    failed = [r for r in results if r["status"] not in ("finished",)]
-    summary = {"db": str(db_path), "runs": len(specs), "trained": len(results) - len(failed),
-               "skipped": len(skipped), "failed": len(failed),
+    failed = [r for r in results if r["status"] not in ("finished", "busy")]
+    busy = [r for r in results if r["status"] == "busy"]  # being trained by another process right now
+    summary = {"db": str(db_path), "runs": len(specs), "trained": len(results) - len(failed) - len(busy),
+               "skipped": len(skipped), "busy": len(busy), "failed": len(failed),
                "results": [{k: v for k, v in r.items() if k != "eval"} | (
                    {"eval_success_rate": r["eval"]["success_rate"]} if "eval" in r else {}) for r in results]}
     if as_json:
@@ -147,6 +151,8 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
     else:
         console.print(f"{summary['trained']} trained, {summary['skipped']} skipped, {summary['failed']} failed "
                       f"-> {db_path}", highlight=False, soft_wrap=True)
+        for r in busy:
+            console.print(f"{r['key']}: running in another process, left to it", highlight=False, soft_wrap=True)
         for r in failed:
             console.print(f"[red]{r['key']}[/]: {r['status']}: {r['error']}", highlight=False, soft_wrap=True)
     if failed:

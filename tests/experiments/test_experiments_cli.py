@@ -134,6 +134,9 @@ BAD = [
     ("bad global --set", ["--set", "profiles.smoke.num_envs=0", "run", "--task", "toy_push"], None, "at least 1"),
     ("unknown learner key", ["run", "--task", "toy_push", "--set", "method.algorithm.nope=1"], None, "nope"),
     ("unknown profile", ["run", "--task", "toy_push", "--profile", "huge"], None, "no such profile"),
+    ("unknown ablation", ["run", "--task", "toy_push", "--ablation", "nope"], None, "unknown ablation 'nope'"),
+    ("bad seed list", ["run", "--task", "toy_push", "--seed-list", "0,x"], None, "--seed-list"),
+    ("unknown executor", ["run", "--task", "toy_push", "--executor", "k8s"], None, "--executor 'k8s'"),
 ]
 
 

@@ -133,3 +133,24 @@ def test_submitit_executor_path_completes_a_run(tmp_path, executor):
         assert run["status"] == "finished" and run["updates"] == 2
         assert len(s.episodes_df()) == 4
     assert (tmp_path / "runs/.submitit").is_dir()
+
+
+def test_a_second_sweep_leaves_a_run_in_progress_to_its_owner(tmp_path):
+    total = 40
+    cfg = write_config(tmp_path, updates=total, save_interval=10, num_envs=32)
+    db = tmp_path / "results.sqlite"
+    cmd = cgx_cmd(cfg, "run", "--task", "toy_push", "--method", "mc", "--seeds", "1", "--profile", "smoke")
+    first = subprocess.Popen(cmd, cwd=tmp_path, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while _updates(db, 0) < 2:
+        assert first.poll() is None, first.stderr.read().decode()
+        assert time.time() < deadline
+        time.sleep(0.01)
+    second = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=300)
+    assert second.returncode == 0, second.stderr
+    assert "running in another process" in second.stdout
+    assert first.wait(timeout=300) == 0
+    with Store(db) as s:
+        (run,) = s.select_runs()
+        assert run["status"] == "finished" and run["updates"] == total and run["resumes"] == 0
+        assert len(s.episodes_df()) == 4
