@@ -171,3 +171,79 @@ class ArmFK:
         y = base_pos[:, 1] + sy * m[0] + cy * m[1] + spsi * px + cp * py
         z = base_pos[:, 2] + m[2] + self.sh + pz
         return torch.stack([x, y, z], dim=1)
+
+
+# ---------------------------------------------------------------------------------------------
+# numpy, "rows" layout: a batch of vectors is a (3, N) array (quaternions (4, N)), so every
+# component is one contiguous row. The env's per-step kinematics use these: a numpy op on 256
+# floats costs ~0.4 us against ~1-2.5 us for torch, and the step makes ~150 of them.
+# ---------------------------------------------------------------------------------------------
+
+
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def quat_rotate_rows(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate v (3, N) by unit quaternions q (4, N) (w, x, y, z)."""
+    u = q[1:]
+    t = 2.0 * cross_rows(u, v)
+    return v + q[0] * t + cross_rows(u, t)
+
+
+def tilt_deg_rows(q: np.ndarray) -> np.ndarray:
+    """Angle (deg) between the body z axis and world z, from quaternions (4, N)."""
+    n = (q * q).sum(axis=0)
+    zz = 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]) / np.maximum(n, 1e-12)
+    return np.degrees(np.arccos(np.clip(zz, -1.0, 1.0)))
+
+
+def quat_axes_rows(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Body x and y axes in world (each (3, N)) from quaternions (4, N)."""
+    w, x, y, z = q
+    c0 = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)])
+    c1 = np.stack([2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x)])
+    return c0, c1
+
+
+def rotate_about_rows(k: np.ndarray, angle: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rodrigues: rotate v (3, N) about unit axes k (3, N) by angles (N,)."""
+    c, s = np.cos(angle), np.sin(angle)
+    return v * c + cross_rows(k, v) * s + k * ((k * v).sum(axis=0) * (1 - c))
+
+
+def quat_mul_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
+
+
+def axis_angle_quat_rows(k: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    h = angle / 2
+    return np.concatenate([np.cos(h)[None], k * np.sin(h)])
+
+
+def arm_site_rows(fk: ArmFK, base: np.ndarray, yaw: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """:meth:`ArmFK.site_position` in numpy rows: base (3, N) x/y/z, yaw (N,), q (6, N) -> (3, N)."""
+    c, s = np.cos(q), np.sin(q)
+    a = q[1]
+    b = q[1] + q[2]
+    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+    vx = fk.l5 + fk.sx
+    vy = -fk.sz * s[5]
+    vz = fk.sz * c[5]
+    ux = c[4] * vx + s[4] * vz
+    uz = -s[4] * vx + c[4] * vz
+    wx = ux + fk.lf
+    wy = c[3] * vy - s[3] * uz
+    wz = s[3] * vy + c[3] * uz
+    px = cb * wx + sb * wz + fk.l1 * ca
+    pz = -sb * wx + cb * wz - fk.l1 * sa
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    psi = yaw + q[0]
+    cp, sp = np.cos(psi), np.sin(psi)
+    m = fk.mount
+    return np.stack([base[0] + cy * m[0] - sy * m[1] + cp * px - sp * wy,
+                     base[1] + sy * m[0] + cy * m[1] + sp * px + cp * wy,
+                     base[2] + (m[2] + fk.sh) + pz])

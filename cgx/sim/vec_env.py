@@ -40,7 +40,8 @@ from tensordict import TensorDict
 
 from cgx.sim import robot as R
 from cgx.sim import scene as S
-from cgx.sim.kinematics import ArmFK, quat_axes_xy, quat_rotate, rotate_about, tilt_deg
+from cgx.sim.kinematics import (ArmFK, arm_site_rows, axis_angle_quat_rows, cross_rows, quat_axes_rows, quat_mul_rows,
+                                quat_rotate, quat_rotate_rows, rotate_about, rotate_about_rows, tilt_deg_rows)
 from cgx.sim.mdp import events, observations, outcomes, terminations
 
 GROUP_NAMES = ("task", "exploration", "regularisation")
@@ -180,7 +181,9 @@ class CgxVecEnv(VecEnv):
         self._arange = torch.arange(N)
         self._scale_consts = R.scale_constants(params)
         self._zeros = torch.zeros(N, dtype=torch.float64)
-        self._gravity = torch.tensor([[0.0, 0.0, -1.0]], dtype=torch.float64).expand(N, 3)
+        self._gravity_col = np.array([[0.0], [0.0], [-1.0]])
+        self._arm_q_default_col = np.asarray(params.default_arm, dtype=float)[:, None]
+        self._obs_buf = np.zeros((53, N))
         self._init_model_constants(base_models)
         if self.kind == "door":
             self._init_door(base_models)
@@ -206,6 +209,7 @@ class CgxVecEnv(VecEnv):
         self.term_groups = torch.tensor([GROUP_NAMES.index(t.group) for t in spec.rewards])
         self.term_weights = torch.tensor([t.weight for t in spec.rewards], **f64)
         self.ep_sums = torch.zeros(N, len(spec.rewards), **f64)
+        self._term_onehot = torch.nn.functional.one_hot(self.term_groups, 3).to(torch.float64)
         self.group_weights = torch.tensor(DEFAULT_GROUP_WEIGHTS, dtype=torch.float32)
         self.physics_resets_total = 0
         self.reset_with(torch.arange(N))
@@ -253,6 +257,9 @@ class CgxVecEnv(VecEnv):
         if not bool(ok.all()):
             raise ValueError("door_hinge must open towards the dishwasher's front for positive angles")
         self.door_goal = self._door_point(hw, torch.full((N,), self.door_range, dtype=torch.float64))
+        rows = lambda x: np.ascontiguousarray(x.numpy().T)  # noqa: E731
+        self._door_np = {"axis": rows(self.door_axis), "anchor": rows(self.door_anchor), "handle0": rows(hw),
+                         "pos0": rows(self.door_pos0), "quat0": rows(self.door_quat0)}
         self.door_len = (hw - self.door_anchor).norm(dim=1)
 
     def _door_point(self, x0: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
@@ -291,7 +298,7 @@ class CgxVecEnv(VecEnv):
             terms[bad] = 0.0
         scaled = terms * self.term_weights * self.dt
         self.ep_sums += scaled
-        groups = torch.zeros(N, 3, dtype=torch.float64).index_add_(1, self.term_groups, scaled)
+        groups = scaled @ self._term_onehot  # (N, T) @ (T, 3)
 
         # episode statistics
         self.max_tilt = torch.maximum(self.max_tilt, self.obj_tilt)
@@ -355,42 +362,52 @@ class CgxVecEnv(VecEnv):
     def _update_derived(self) -> None:
         """Kinematic quantities every term reads, from the state buffer.
 
-        Elementwise ops on slices only (no fancy indexing, no batched 3x3 products): at N = 256 a
-        torch op costs ~1-2 us, an advanced index ~8 us and a batched matmul ~14 us.
+        Computed in numpy "rows" layout (cgx.sim.kinematics ``*_rows``: every component one
+        contiguous row) and exposed as torch views (N, 3) without copies: at N = 256 a numpy op costs
+        ~0.4 us, a torch op ~1-2.5 us, a torch advanced index ~8 us and a batched 3x3 matmul ~14 us.
         """
-        st = self.state_t
         sl = self._sl
-        base = st[:, sl["base_q"]]
-        self.base_pos = torch.stack([base[:, 0], base[:, 1], base[:, 3]], dim=1)
-        self.base_yaw = base[:, 2]
-        self.yaw_cs = (torch.cos(self.base_yaw), torch.sin(self.base_yaw))
-        bv = st[:, sl["base_v"]]
-        self.base_lin_vel = torch.stack([bv[:, 0], bv[:, 1], bv[:, 3]], dim=1)
-        self.base_yaw_rate = bv[:, 2]
-        self.arm_q = st[:, sl["arm_q"]]
-        self.arm_dq = st[:, sl["arm_v"]]
-        self.ee_pos = self.fk.site_position(self.base_pos, self.base_yaw, self.arm_q)
-        pts = self.target_local
+        st = np.ascontiguousarray(self.state.T)  # (nstate, N)
+        t = lambda rows: torch.from_numpy(np.ascontiguousarray(rows.T))  # noqa: E731  (3, N) -> (N, 3)
+        bq, bv = st[sl["base_q"]], st[sl["base_v"]]
+        base = bq[[0, 1, 3]]
+        yaw = bq[2]
+        self._yaw_cs_np = (np.cos(yaw), np.sin(yaw))
+        self.base_pos, self.base_yaw = t(base), torch.from_numpy(yaw)
+        self.yaw_cs = (torch.from_numpy(self._yaw_cs_np[0]), torch.from_numpy(self._yaw_cs_np[1]))
+        blv = bv[[0, 1, 3]]
+        self.base_lin_vel, self.base_yaw_rate = t(blv), torch.from_numpy(bv[2])
+        q = st[sl["arm_q"]]
+        self.arm_q, self.arm_dq = t(q), t(st[sl["arm_v"]])
+        ee = arm_site_rows(self.fk, base, yaw, q)
+        self.ee_pos = t(ee)
+        pts = self.target_local.numpy().T
+        goal = self.goal.numpy().T
         if self.kind == "free":
-            self.obj_pos = st[:, sl["obj_pos"]]
-            self.obj_quat = st[:, sl["obj_quat"]]
-            self.obj_vel = st[:, sl["obj_linvel"]]
-            self.obj_ang_vel = quat_rotate(self.obj_quat, st[:, sl["obj_angvel"]])
-            self.obj_tilt = tilt_deg(self.obj_quat)
-            self.target_pos = self.obj_pos + quat_rotate(self.obj_quat, pts)
-            self.goal_err = (self.goal - self.obj_pos) * self._xy_mask
+            pos, quat = st[sl["obj_pos"]], st[sl["obj_quat"]]
+            vel = st[sl["obj_linvel"]]
+            ang = quat_rotate_rows(quat, st[sl["obj_angvel"]])
+            tilt = tilt_deg_rows(quat)
+            target = pos + quat_rotate_rows(quat, pts)
+            err = goal - pos
+            err[2] = 0.0
         else:
-            q = st[:, sl["door_q"]]
-            dq = st[:, sl["door_v"]]
-            self.door_angle = q
-            self.obj_pos = self._door_point(self.door_handle0, q)
-            self.obj_ang_vel = self.door_axis * dq[:, None]
-            self.obj_vel = torch.linalg.cross(self.obj_ang_vel, self.obj_pos - self.door_anchor, dim=1)
-            self.obj_quat = _quat_mul(_axis_angle_quat(self.door_axis, q), self.door_quat0)
-            self.obj_tilt = self._zeros
-            pw_door = self._door_point(self.door_pos0 + quat_rotate(self.door_quat0, pts), q)
-            self.target_pos = torch.where(self.target_on_door[:, None], pw_door, pts)  # casing frame = world
-            self.goal_err = self.goal - self.obj_pos
+            qd, dq = st[sl["door_q"]], st[sl["door_v"]]
+            self.door_angle = torch.from_numpy(qd)
+            axis, anchor = self._door_np["axis"], self._door_np["anchor"]
+            pos = anchor + rotate_about_rows(axis, qd, self._door_np["handle0"] - anchor)
+            ang = axis * dq
+            vel = cross_rows(ang, pos - anchor)
+            quat = quat_mul_rows(axis_angle_quat_rows(axis, qd), self._door_np["quat0"])
+            tilt = np.zeros(self.num_envs)
+            p0 = self._door_np["pos0"] + quat_rotate_rows(self._door_np["quat0"], pts)
+            pw = anchor + rotate_about_rows(axis, qd, p0 - anchor)
+            target = np.where(self.target_on_door.numpy()[None], pw, pts)  # casing frame = world
+            err = goal - pos
+        self._rows = {"base": base, "blv": blv, "pos": pos, "quat": quat, "vel": vel, "ang": ang, "target": target, "err": err}
+        self.obj_pos, self.obj_quat, self.obj_vel, self.obj_ang_vel = t(pos), t(quat), t(vel), t(ang)
+        self.obj_tilt = torch.from_numpy(tilt)
+        self.target_pos, self.goal_err = t(target), t(err)
 
     def joint_limit_fraction(self) -> torch.Tensor:
         """(N,) fraction of the 6 arm joints within 10 % of their range from a position limit."""
@@ -403,19 +420,35 @@ class CgxVecEnv(VecEnv):
         """The policy and critic groups: the terms of cgx.sim.mdp.observations, fused.
 
         Equal to concatenating ``observations.POLICY`` (+ ``CRITIC_EXTRA``) term by term (a test
-        checks it), but every world-to-base rotation happens in one batched op over the 8 vectors.
+        checks it), computed in numpy rows into one preallocated (53, N) buffer.
         """
-        c, s = self.yaw_cs
-        c0, c1 = quat_axes_xy(self.obj_quat)
-        vecs = torch.stack([self.base_lin_vel, self.obj_pos - self.base_pos, c0, c1, self.goal_err, self.obj_vel,
-                            self.obj_ang_vel, self.target_pos - self.base_pos], dim=1)  # (N, 8, 3)
-        x, y = vecs[:, :, 0], vecs[:, :, 1]
-        c, s = c[:, None], s[:, None]
-        rot = torch.stack([c * x + s * y, c * y - s * x, vecs[:, :, 2]], dim=2)  # (N, 8, 3) base frame
-        pol = torch.cat([self.arm_q - self.arm_q_default, self.arm_dq, self._gravity, rot[:, 0],
-                         self.base_yaw_rate[:, None], self.base_pos[:, 2:3], self.actions, rot[:, 1:5].flatten(1)], dim=1)
-        crit = torch.cat([pol, rot[:, 5:8].flatten(1), self.obj_mass[:, None], self.obj_friction[:, None]], dim=1)
-        return TensorDict({"policy": pol.float(), "critic": crit.float()}, batch_size=[self.num_envs])
+        r, buf = self._rows, self._obs_buf
+        c, s = self._yaw_cs_np
+        c0, c1 = quat_axes_rows(r["quat"])
+
+        def to_base(v, at):  # world (3, N) -> base frame, written at rows at..at+3
+            buf[at] = c * v[0] + s * v[1]
+            buf[at + 1] = c * v[1] - s * v[0]
+            buf[at + 2] = v[2]
+
+        buf[0:6] = self.arm_q.numpy().T - self._arm_q_default_col
+        buf[6:12] = self.arm_dq.numpy().T
+        buf[12:15] = self._gravity_col
+        to_base(r["blv"], 15)
+        buf[18] = self.base_yaw_rate.numpy()
+        buf[19] = r["base"][2]
+        buf[20:30] = self.actions.numpy().T
+        to_base(r["pos"] - r["base"], 30)
+        to_base(c0, 33)
+        to_base(c1, 36)
+        to_base(r["err"], 39)
+        to_base(r["vel"], 42)
+        to_base(r["ang"], 45)
+        to_base(r["target"] - r["base"], 48)
+        buf[51] = self.obj_mass.numpy()
+        buf[52] = self.obj_friction.numpy()
+        out = torch.from_numpy(buf.T.astype(np.float32))
+        return TensorDict({"policy": out[:, :42], "critic": out}, batch_size=[self.num_envs])
 
     def _compute_obs_terms(self) -> TensorDict:
         """Reference: the observation groups term by term (slow; tests compare it to _compute_obs)."""
@@ -597,15 +630,3 @@ def _state_slices(info: S.SceneInfo) -> dict[str, Any]:
     else:
         out.update(door_q=int(info.obj_qpos[0] + q), door_v=int(info.obj_dof[0] + v))
     return out
-
-
-def _axis_angle_quat(axis: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:
-    h = angle[:, None] / 2
-    return torch.cat([torch.cos(h), axis * torch.sin(h)], dim=1)
-
-
-def _quat_mul(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    aw, ax, ay, az = a.unbind(1)
-    bw, bx, by, bz = b.unbind(1)
-    return torch.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                        aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], dim=1)
