@@ -224,6 +224,8 @@ def build_schedule(store: Store | None, sel: Selection, methods: list[str], tota
 
     ``methods`` and ``total_updates`` are used only for the preset fallback.
     """
+    from cgx.report.names import group_key
+
     notes: list[str] = []
     data = None
     if store is not None:
@@ -247,6 +249,16 @@ def build_schedule(store: Store | None, sel: Selection, methods: list[str], tota
         if fn is None:
             raise CgxError("no weight/* metrics in the store and cgx.rl.methods.group_weights is not available: "
                            "nothing to plot the schedule from")
+        if store is not None:  # the stored runs' methods and length, where there are runs
+            try:
+                runs = store.runs(sel, need=None)
+            except CgxError:
+                runs = None
+            if runs is not None and not runs.empty:
+                methods = sorted(set(runs["method"]), key=lambda m: group_key(m, ""))
+                stored_total = pd.to_numeric(runs["total_updates"], errors="coerce").max()
+                if np.isfinite(stored_total) and stored_total > 0:
+                    total_updates = int(stored_total)
         if not total_updates or total_updates < 1:
             raise CgxError("schedule from the presets needs the run length: pass --updates N")
         rows = []
@@ -262,7 +274,6 @@ def build_schedule(store: Store | None, sel: Selection, methods: list[str], tota
         subtitle = f"method presets (cgx.rl.methods.group_weights) · {total_updates} updates"
         where = "no store" if store is None else "no weight/* metrics for the selected runs in the store"
         notes.append(f"{where}: weights computed from the method presets for {total_updates} updates")
-    from cgx.report.names import group_key
 
     data["label"] = [label(m, v) for m, v in zip(data["method"], data["variant"])]
     data["_k"] = [(group_key(m, v), WEIGHT_GROUPS.index(g) if g in WEIGHT_GROUPS else 9, u)

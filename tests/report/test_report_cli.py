@@ -285,3 +285,15 @@ def test_goals_report_without_runs_is_one_line(tmp_path):
     db = write_sql(tmp_path / "r.sqlite", {("box_push", "ppo", ""): [counts(10)]}, dishwasher=False, metrics=False)
     r = runner.invoke(app, ["report", "goals", "--db", str(db), "--out", str(tmp_path / "o")])
     assert r.exit_code == 2 and "no runs" in r.stderr and "mc+ws" in r.stderr
+
+
+def test_schedule_falls_back_to_presets_for_stored_runs(tmp_path):
+    methods = pytest.importorskip("cgx.rl.methods")
+    db = write_sql(tmp_path / "r.sqlite", {("box_push", "mc+ws", ""): [counts(10)], ("box_push", "ppo", ""): [counts(5)]},
+                   dishwasher=False, metrics=False)
+    r = report("schedule", db, tmp_path / "o")
+    assert "presets" in r.stderr
+    df = pd.read_csv(tmp_path / "o" / "schedule.csv")
+    assert set(df["method"]) == {"mc+ws", "ppo"} and df["update"].max() == UPDATES  # the runs' total_updates
+    last = df[(df["method"] == "mc+ws") & (df["update"] == UPDATES)].set_index("group")["weight"]
+    assert list(last[["task", "exploration", "regularisation"]]) == pytest.approx(methods.group_weights("mc+ws", UPDATES, UPDATES))
