@@ -272,7 +272,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Train (and evaluate) every (task, method/ablation, variant, seed); resumable, into the store.
 
-        Each run gets runs/<task>/<method>[/<variant>]/seed<k>/ (config, run.json with the git commit,
+        Each run gets runs/<task>/<method>(/<variant>)/seed<k>/ (config, run.json with the git commit,
         checkpoints/, tb/ TensorBoard logs, train.log). A run finished before with the same config
         hash and seed is skipped unless --force; an interrupted one resumes from its last checkpoint.
         """

@@ -159,3 +159,9 @@ def test_status_without_a_store_is_a_clear_error(here):
     cfg = write_config(here)
     res = cgx("-c", str(cfg), "status")
     assert res.exit_code == 2 and "no results store" in res.stderr and not (here / "results.sqlite").exists()
+
+
+@pytest.mark.parametrize("command", [["run"], ["eval"], ["status"], ["ls"], ["db", "export"]])
+def test_help_renders(command):
+    res = cgx(*command, "--help")
+    assert res.exit_code == 0 and "Usage" in res.output, res.output
