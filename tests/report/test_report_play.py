@@ -195,3 +195,15 @@ def test_no_gl_backend_is_one_clear_line(tmp_path, monkeypatch):
             playback.select_gl_backend()
     r = runner.invoke(app, ["play", "1", "--db", str(tmp_path / "r.sqlite"), "--video", str(tmp_path / "v.gif")])
     assert r.exit_code == 2 and "OpenGL" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_mp4_writer_frame_count(tmp_path):
+    if playback._ffmpeg() is None or __import__("shutil").which("ffprobe") is None:
+        pytest.skip("MP4 needs ffmpeg (apt-get install ffmpeg); ffprobe counts the frames")
+    rng = np.random.default_rng(0)
+    frames = [rng.integers(0, 255, (25, 33, 3), dtype=np.uint8) for _ in range(9)]  # odd sizes: cropped to even
+    path = playback.write_video(frames, tmp_path / "v.mp4", fps=10)
+    res = subprocess.run(["ffprobe", "-v", "error", "-count_frames", "-select_streams", "v:0", "-show_entries",
+                          "stream=nb_read_frames,width,height", "-of", "json", str(path)], capture_output=True, text=True)
+    stream = json.loads(res.stdout)["streams"][0]
+    assert int(stream["nb_read_frames"]) == 9 and (stream["width"], stream["height"]) == (32, 24)
