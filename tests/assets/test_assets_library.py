@@ -38,11 +38,11 @@ def test_tampered_object_is_rebuilt(tmp_path):
 
 
 def test_same_seed_gives_identical_bytes(tmp_path):
-    cfg = small_config(boxes=2, chairs_procedural=2)
+    cfg = small_config(boxes=2, chairs_procedural=2, chairs_ikea_style=4, dishwasher=1)
     a, b = tmp_path / "a", tmp_path / "b"
-    build_sets(cfg, a, only=["boxes", "chairs-procedural"], progress=False)
-    build_sets(cfg, b, only=["boxes", "chairs-procedural"], progress=False, jobs=2)
-    for set_name in ("boxes", "chairs-procedural"):
+    build_sets(cfg, a, progress=False)
+    build_sets(cfg, b, progress=False, jobs=2)
+    for set_name in ("boxes", "chairs-procedural", "chairs-ikea-style", "dishwasher"):
         for obj in (a / set_name).iterdir():
             if obj.is_dir():
                 for f in obj.iterdir():
