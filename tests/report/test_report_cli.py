@@ -297,3 +297,18 @@ def test_schedule_falls_back_to_presets_for_stored_runs(tmp_path):
     assert set(df["method"]) == {"mc+ws", "ppo"} and df["update"].max() == UPDATES  # the runs' total_updates
     last = df[(df["method"] == "mc+ws") & (df["update"] == UPDATES)].set_index("group")["weight"]
     assert list(last[["task", "exploration", "regularisation"]]) == pytest.approx(methods.group_weights("mc+ws", UPDATES, UPDATES))
+
+
+def test_stats_ci_contains_the_true_value_on_a_large_store(tmp_path):
+    # 80 seeds a method, each seed's successes ~ Binomial(20, p): per-seed rates are symmetric about
+    # p (p = 0.5 exactly symmetric), so the population IQM is p.
+    rng = np.random.default_rng(11)
+    spec = {("box_push", "mc+ws", ""): [counts(int(k)) for k in rng.binomial(20, 0.5, size=80)],
+            ("box_push", "ppo", ""): [counts(int(k)) for k in rng.binomial(20, 0.5, size=80)]}
+    db = write_sql(tmp_path / "r.sqlite", spec, dishwasher=False, metrics=False)
+    report("stats", db, tmp_path / "o", "--reps", "4000")
+    df = pd.read_csv(tmp_path / "o" / "stats.csv", keep_default_na=False)
+    for _, r in df[df["kind"] == "iqm"].iterrows():
+        assert r["ci_low"] < 0.5 < r["ci_high"] and r["ci_high"] - r["ci_low"] < 0.1 and r["n_runs"] == 80
+    poi = df[df["kind"] == "poi"].iloc[0]
+    assert poi["ci_low"] < 0.5 < poi["ci_high"]  # same distribution: no improvement
