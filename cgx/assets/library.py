@@ -368,34 +368,31 @@ def build_sets(cfg, out: Path, only: list[str] | None = None, jobs: int = 1, for
 
 
 def _run_tasks(tasks, ccfg, jobs: int, progress: bool):
-    bar = None
-    if progress:
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    """Yield each task's result as it finishes. Workers are forked before the progress bar's
+    refresh thread starts (forking a process that has threads running is asking for deadlocks)."""
+    import contextlib
+    import multiprocessing as mp
 
-        bar = Progress(TextColumn("[bold]building assets"), BarColumn(), MofNCompleteColumn(),
-                       TimeElapsedColumn(), TextColumn("{task.description}"), transient=False)
-        bar.start()
-        tid = bar.add_task("", total=len(tasks))
-    try:
-        if jobs <= 1:
-            for spec, folder in tasks:
-                res = _build_one(spec, folder, ccfg)
-                if bar:
-                    bar.update(tid, advance=1, description=f"{res[0]}/{res[1]}")
-                yield res
+    with contextlib.ExitStack() as stack:
+        if jobs > 1:
+            pool = stack.enter_context(ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork")))
+            futs = [pool.submit(_build_one, spec, folder, ccfg) for spec, folder in tasks]
+            results = (f.result() for f in as_completed(futs))
         else:
-            import multiprocessing as mp
+            results = (_build_one(spec, folder, ccfg) for spec, folder in tasks)
+        bar = None
+        if progress:
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-            with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork")) as pool:
-                futs = [pool.submit(_build_one, spec, folder, ccfg) for spec, folder in tasks]
-                for fut in as_completed(futs):
-                    res = fut.result()
-                    if bar:
-                        bar.update(tid, advance=1, description=f"{res[0]}/{res[1]}")
-                    yield res
-    finally:
-        if bar:
-            bar.stop()
+            bar = Progress(TextColumn("[bold]building assets"), BarColumn(), MofNCompleteColumn(),
+                           TimeElapsedColumn(), TextColumn("{task.description}"))
+            stack.callback(bar.stop)
+            bar.start()
+            tid = bar.add_task("", total=len(tasks))
+        for res in results:
+            if bar:
+                bar.update(tid, advance=1, description=f"{res[0]}/{res[1]}")
+            yield res
 
 
 def ensure_built(cfg, out: Path, sets: list[str]) -> None:
