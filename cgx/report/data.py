@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from cgx.errors import CgxError
-from cgx.report.names import group_key, label, task_key
+from cgx.report.names import group_key, task_key
 
 RUN_COLUMNS = ["run_id", "task", "method", "variant", "seed", "profile", "status", "updates",
                "total_updates", "samples", "config_hash"]
@@ -208,12 +208,6 @@ def groups_in_order(df: pd.DataFrame) -> list[tuple[str, str]]:
 
 def tasks_in_order(df: pd.DataFrame) -> list[str]:
     return sorted(df["task"].unique(), key=task_key)
-
-
-def with_labels(df: pd.DataFrame) -> pd.DataFrame:
-    df = df.copy()
-    df["label"] = [label(m, v) for m, v in zip(df["method"], df["variant"])]
-    return df
 
 
 def describe(episodes: pd.DataFrame, deterministic: bool = True) -> str:

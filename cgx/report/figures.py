@@ -13,7 +13,7 @@ from typing import Iterator, Sequence
 import numpy as np
 import pandas as pd
 
-from cgx.report.names import (OUTCOME_COLOURS, label, method_colour, outcome_name, task_name)
+from cgx.report.names import OUTCOME_COLOURS, method_colour, outcome_name, task_name
 
 # A compact, print-oriented style: 8-9 pt text at the final size, light grid, no top/right spines.
 STYLE = {

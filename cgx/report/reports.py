@@ -18,7 +18,7 @@ import pandas as pd
 from cgx.errors import CgxError
 from cgx.report import figures, stats, tables
 from cgx.report.data import GROUP, Selection, Store, describe, extras_column, groups_in_order, tasks_in_order
-from cgx.report.names import FAILURES, PROPOSED, label, outcome_name, task_name
+from cgx.report.names import PROPOSED, label, outcome_name, task_name
 from cgx.sim.tasks import OUTCOMES
 
 # fig5's outcome order (the paper's figure): success, then the failure modes it discusses;

@@ -1,6 +1,5 @@
 """`cgx report ...` end to end on synthetic stores with known rates: CSV numbers, files, messages."""
 
-import json
 import sqlite3
 
 import numpy as np
