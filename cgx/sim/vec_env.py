@@ -110,7 +110,7 @@ class CgxVecEnv(VecEnv):
             raise ValueError("no objects")
         self.spec, self.params, self.objects = spec, params, objects
         self.num_envs, self.num_actions = int(num_envs), R.NUM_ACTIONS
-        self.device = device
+        self.device = str(device)
         self.cfg = {"task": spec.name, "objects": [o.name for o in objects]}
         self.dt = S.CONTROL_DT
         self.episode_length_s = float(episode_length_s or spec.episode_length_s)
@@ -271,7 +271,7 @@ class CgxVecEnv(VecEnv):
         self.group_weights = torch.as_tensor(w, dtype=torch.float32).reshape(3).clone()
 
     def get_observations(self) -> TensorDict:
-        return self._obs
+        return self._obs if self.device == "cpu" else self._obs.to(self.device)
 
     def step(self, actions: torch.Tensor):
         N = self.num_envs
@@ -340,6 +340,9 @@ class CgxVecEnv(VecEnv):
         else:
             self._obs = self._compute_obs()
         rew = (groups.float() * self.group_weights).sum(dim=1)
+        if self.device != "cpu":  # the physics and the bookkeeping stay on the CPU
+            extras["reward_groups"], extras["time_outs"] = extras["reward_groups"].to(self.device), extras["time_outs"].to(self.device)
+            return self._obs.to(self.device), rew.to(self.device), dones.long().to(self.device), extras
         return self._obs, rew, dones.long(), extras
 
     # ------------------------------------------------------------------ physics

@@ -270,3 +270,27 @@ def test_arm_kinematics_match_mujoco(sim_assets):
         b = d.qpos[info.base_qpos]
         got = fk.site_position(torch.tensor([[b[0], b[1], b[3]]]), torch.tensor([b[2]]), torch.tensor(d.qpos[info.arm_qpos])[None])
         assert np.allclose(got[0].numpy(), d.site_xpos[m.site("ee").id], atol=1e-12)
+
+
+def test_thread_count_does_not_change_results(make):
+    a = make("chair_transport", num_envs=6, seed=4, sim_threads=1)
+    b = make("chair_transport", num_envs=6, seed=4, sim_threads=2)
+    g = torch.Generator().manual_seed(9)
+    for _ in range(20):
+        act = torch.rand(6, 10, generator=g) * 2 - 1
+        oa, ra, _, _ = a.step(act)
+        ob, rb, _, _ = b.step(act)
+    assert torch.equal(oa["critic"], ob["critic"]) and torch.equal(ra, rb)
+
+
+def test_hook_opening_catches_a_6cm_leg(sim_assets):
+    from cgx.assets.library import load_set
+    from cgx.sim import scene
+
+    m = scene.compile_scene(load_set(sim_assets[1], "boxes")[0].xml_path)
+    shaft, tip = m.geom("hook_shaft"), m.geom("hook_tip")
+    # the J's inner gap: distance between the shaft's and the tip's axes minus their radii
+    gap = abs(m.geom_pos[shaft.id][2] - m.geom_pos[tip.id][2]) - m.geom_size[shaft.id][0] - m.geom_size[tip.id][0]
+    assert 0.06 <= gap <= 0.09
+    # reach: shoulder pitch axis to the hook's end, about 1 m
+    assert 0.9 <= R.reach() <= 1.1
