@@ -97,3 +97,15 @@ def test_failed_build_leaves_set_untouched(tmp_path, monkeypatch):
     assert (tmp_path / "boxes" / "manifest.json").read_bytes() == before
     assert len(load_set(tmp_path, "boxes")) == 2
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_ensure_built_builds_only_what_is_missing(tmp_path):
+    from cgx.assets.library import ensure_built
+
+    cfg = small_config(boxes=2, dishwasher=1)
+    ensure_built(cfg, tmp_path, ["boxes"])
+    assert len(load_set(tmp_path, "boxes")) == 2 and not (tmp_path / "dishwasher").exists()
+    stamp = (tmp_path / "boxes" / "manifest.json").stat().st_mtime_ns
+    ensure_built(cfg, tmp_path, ["boxes", "dishwasher"])
+    assert (tmp_path / "boxes" / "manifest.json").stat().st_mtime_ns == stamp
+    assert len(load_set(tmp_path, "dishwasher")) == 1
