@@ -5,9 +5,10 @@ The tracked "object" is the door handle: its goal is where the handle is with th
 position tracking 15.0; see box_push.py for the kernels). Exploration and regularisation as in the
 other tasks; the contact candidates lie on the door and its handle.
 
-Outcomes: ``success`` when the handle ends within 0.1 m of its open position (about 10 degrees from
-horizontal for cgx's ~0.7 m door; the 0.2 m radius of the free-object tasks would accept a door a
-quarter open); ``missed_contact`` when the handle moved less than 0.2 m; no ``tipover`` (the casing
+Outcomes: ``success`` when the handle ends within 0.15 m of its open position (the door within about
+12 degrees of horizontal for cgx's ~0.7 m door: the handle of a horizontal door is ~5 cm above the
+floor, below the 0.15 m hook-height limit, so "horizontal" needs this tolerance; the 0.2 m radius of
+the free-object tasks would accept a door barely three quarters open); ``missed_contact`` when the handle moved less than 0.2 m; no ``tipover`` (the casing
 is fixed). Each step also records the fraction of the 6 arm joints within 10 % of a position limit;
 its episode mean is ``extras["episodes"]["joint_limit_fraction"]`` (the paper's dishwasher
 comparison of how close to its joint limits each method drives the arm).
@@ -21,7 +22,7 @@ from cgx.sim.vec_env import TaskSpec
 
 def task_spec(cfg=None) -> TaskSpec:
     spec = TaskSpec(name="dishwasher_open", rewards=reward_terms(), episode_length_s=10.0, goal_radius=0.0,
-                    success_radius=0.1, terminate_on_tipover=False, random_object_yaw=False,
+                    success_radius=0.15, terminate_on_tipover=False, random_object_yaw=False,
                     mass_range=(2.0, 4.0), joint_limit_fraction=True, robot_spread=0.3, robot_yaw_noise=0.3)
     if cfg is not None:
         spec.episode_length_s = cfg.episode_length_s
