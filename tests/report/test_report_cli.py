@@ -8,7 +8,7 @@ import pytest
 from typer.testing import CliRunner
 
 from cgx.cli import app
-from conftest import DISHWASHER_JL, MAIN, UPDATES, counts, write_sql
+from report_synth import DISHWASHER_JL, MAIN, UPDATES, counts, write_sql
 
 runner = CliRunner()
 ORDER = ["PPO", "PPO+WS", "MC", "MC+WS", "MC+WS (no exp.)", "MC+WS [rawmix]"]
