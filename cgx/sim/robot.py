@@ -286,3 +286,14 @@ __all__ = [
     "ARM_BODIES", "ARM_JOINTS", "BASE_JOINTS", "DEFAULT_PARAMS", "NUM_ACTIONS", "RobotParams",
     "add_robot", "scale_actions", "reach", "height_to_action", "arm_to_action",
 ]
+
+
+def scale_actions_np(actions: np.ndarray, cos_yaw: np.ndarray, sin_yaw: np.ndarray, consts) -> np.ndarray:
+    """:func:`scale_actions` in numpy (the env's hot path; ``consts`` from :func:`scale_constants`)."""
+    off, up, down = (c.numpy() if hasattr(c, "numpy") else c for c in consts)
+    a = np.clip(actions, -1.0, 1.0)
+    ctrl = off + a * np.where(a >= 0, up, down)
+    vx, vy = ctrl[:, 0].copy(), ctrl[:, 1].copy()
+    ctrl[:, 0] = cos_yaw * vx - sin_yaw * vy
+    ctrl[:, 1] = sin_yaw * vx + cos_yaw * vy
+    return ctrl

@@ -180,6 +180,7 @@ class CgxVecEnv(VecEnv):
         self.target_on_door = torch.zeros(N, dtype=torch.bool)
         self._arange = torch.arange(N)
         self._scale_consts = R.scale_constants(params)
+        self._scale_consts_np = tuple(c.numpy() for c in self._scale_consts)
         self._zeros = torch.zeros(N, dtype=torch.float64)
         self._gravity_col = np.array([[0.0], [0.0], [-1.0]])
         self._arm_q_default_col = np.asarray(params.default_arm, dtype=float)[:, None]
@@ -210,6 +211,10 @@ class CgxVecEnv(VecEnv):
         self.term_weights = torch.tensor([t.weight for t in spec.rewards], **f64)
         self.ep_sums = torch.zeros(N, len(spec.rewards), **f64)
         self._term_onehot = torch.nn.functional.one_hot(self.term_groups, 3).to(torch.float64)
+        self._term_scale = self.term_weights * self.dt
+        self._np = {"raw": self.raw_actions.numpy(), "act": self.actions.numpy(), "prev": self.prev_actions.numpy(),
+                    "max_tilt": self.max_tilt.numpy(), "first_entry": self.first_entry.numpy(),
+                    "collided": self.collided.numpy(), "tipped": self.tipped.numpy()}
         self.group_weights = torch.tensor(DEFAULT_GROUP_WEIGHTS, dtype=torch.float32)
         self.physics_resets_total = 0
         self.reset_with(torch.arange(N))
@@ -274,53 +279,61 @@ class CgxVecEnv(VecEnv):
         return self._obs if self.device == "cpu" else self._obs.to(self.device)
 
     def step(self, actions: torch.Tensor):
-        N = self.num_envs
-        raw = actions.detach().to("cpu", torch.float64)
-        self.raw_actions.copy_(raw)
-        self.prev_actions.copy_(self.actions)
-        self.actions.copy_(raw.clamp(-1.0, 1.0))
-        self.ctrl_t[:] = R.scale_actions(self.actions, self.base_yaw, self.params, self._scale_consts, self.yaw_cs)[:, None, :]
+        # actions -> controls (numpy views of the torch action buffers)
+        nb = self._np
+        nb["raw"][:] = actions.detach().cpu().numpy()
+        nb["prev"][:] = nb["act"]
+        np.clip(nb["raw"], -1.0, 1.0, out=nb["act"])
+        c, s = self._yaw_cs_np
+        self.ctrl[:] = R.scale_actions_np(nb["act"], c, s, self._scale_consts_np)[:, None, :]
         t0 = self.state[:, 0].copy()
         self._physics()
         self.state[:] = self.state_out[:, -1]
-        self.contact = torch.from_numpy(self.sens_out[:, :, self.info.contact_adr].max(axis=1) > 0.5)
-        bad = self._diverged(t0)
-        if bool(bad.any()):
-            self.state_t[bad] = self.default_states[bad]
-            self.contact[bad] = False
+        contact = self.sens_out[:, :, self.info.contact_adr].max(axis=1) > 0.5
+        bad_np = self._diverged(t0)
+        any_bad = bool(bad_np.any())
+        if any_bad:
+            self.state[bad_np] = self.default_states.numpy()[bad_np]
+            contact[bad_np] = False
+        bad = torch.from_numpy(bad_np)
+        self.contact = torch.from_numpy(contact)
         self.episode_length_buf += 1
         self._update_derived()
 
         # rewards: term x weight x dt, summed per group
         terms = torch.stack([t.func(self, **t.params) for t in self.spec.rewards], dim=1)
-        any_bad = bool(bad.any())
         if any_bad:
             terms[bad] = 0.0
-        scaled = terms * self.term_weights * self.dt
+        scaled = terms * self._term_scale
         self.ep_sums += scaled
         groups = scaled @ self._term_onehot  # (N, T) @ (T, 3)
 
-        # episode statistics
-        self.max_tilt = torch.maximum(self.max_tilt, self.obj_tilt)
-        inside = self.goal_err.norm(dim=1) < self.spec.success_radius
-        now = self.episode_length_buf.to(torch.float64) * self.dt
-        self.first_entry = torch.where(inside & torch.isnan(self.first_entry), now, self.first_entry)
+        # episode statistics and terminations (numpy views of the torch buffers)
+        tilt = self.obj_tilt.numpy()
+        np.maximum(nb["max_tilt"], tilt, out=nb["max_tilt"])
+        err = self._rows["err"]
+        inside = (err * err).sum(axis=0) < self.spec.success_radius ** 2
+        fe = nb["first_entry"]
+        newly = inside & np.isnan(fe)
+        if newly.any():
+            fe[newly] = self.episode_length_buf.numpy()[newly] * self.dt
         if self.spec.joint_limit_fraction:
             self.limit_frac_sum += self.joint_limit_fraction()
+        # terminations.base_object_contact / object_tipped / time_out, on numpy views
+        tipover = tilt > self.spec.max_tilt_deg if self.kind == "free" else np.zeros_like(contact)
+        nb["collided"] |= contact
+        nb["tipped"] |= tipover
+        terminated = (contact | tipover) if self.spec.terminate_on_tipover else contact.copy()
+        time_outs_np = (self.episode_length_buf.numpy() >= self.max_episode_length) | bad_np
+        terminated &= ~bad_np
+        dones_np = terminated | time_outs_np
+        dones, time_outs = torch.from_numpy(dones_np), torch.from_numpy(time_outs_np)
 
-        collision = terminations.base_object_contact(self)
-        tipover = terminations.object_tipped(self, self.spec.max_tilt_deg) if self.kind == "free" else torch.zeros_like(collision)
-        self.collided |= collision
-        self.tipped |= tipover
-        terminated = collision | (tipover if self.spec.terminate_on_tipover else torch.zeros_like(tipover))
-        time_outs = terminations.time_out(self) | bad
-        terminated &= ~bad
-        dones = terminated | time_outs
-
-        extras: dict[str, Any] = {"reward_groups": groups.float(), "time_outs": time_outs.clone()}
-        log: dict[str, float] = {"Physics/resets": float(bad.sum())}
-        self.physics_resets_total += int(bad.sum())
-        finished = (dones & ~bad).nonzero(as_tuple=True)[0]
+        extras: dict[str, Any] = {"reward_groups": groups.float(), "time_outs": time_outs}
+        nbad = int(bad_np.sum()) if any_bad else 0
+        log: dict[str, float] = {"Physics/resets": float(nbad)}
+        self.physics_resets_total += nbad
+        finished = torch.from_numpy(np.flatnonzero(dones_np & ~bad_np))
         extras["episodes"] = self._episode_records(finished)
         if finished.numel():
             for i, name in enumerate(self.term_names):
@@ -334,12 +347,12 @@ class CgxVecEnv(VecEnv):
             for k, name in enumerate(OUTCOMES):
                 log[f"Episode_Outcome/{name}"] = float((oc == k).float().mean())
         extras["log"] = log
-        reset_ids = dones.nonzero(as_tuple=True)[0]
+        reset_ids = torch.from_numpy(np.flatnonzero(dones_np))
         if reset_ids.numel():
             self.reset_with(reset_ids)
         else:
             self._obs = self._compute_obs()
-        rew = (groups.float() * self.group_weights).sum(dim=1)
+        rew = groups.float() @ self.group_weights
         if self.device != "cpu":  # the physics and the bookkeeping stay on the CPU
             extras["reward_groups"], extras["time_outs"] = extras["reward_groups"].to(self.device), extras["time_outs"].to(self.device)
             return self._obs.to(self.device), rew.to(self.device), dones.long().to(self.device), extras
@@ -352,14 +365,14 @@ class CgxVecEnv(VecEnv):
                                  skip_checks=True, nstep=S.SUBSTEPS, initial_warmstart=None,
                                  state=self.state_out[s:e], sensordata=self.sens_out[s:e], chunk_size=None)
 
-    def _diverged(self, t0: np.ndarray) -> torch.Tensor:
+    def _diverged(self, t0: np.ndarray) -> np.ndarray:
         """NaN/inf state, MuJoCo's internal instability reset (time jumps back), or exploding velocity."""
         st = self.state
         finite = np.isfinite(st.sum(axis=1))  # a NaN/inf anywhere poisons the sum
         reset_inside = np.abs(st[:, 0] - (t0 + S.CONTROL_DT)) > 0.5 * S.PHYSICS_DT
         with np.errstate(invalid="ignore"):
             exploding = ~(np.abs(st[:, self._qvel_slice]).max(axis=1) < 100.0)
-        return torch.from_numpy(~finite | reset_inside | exploding)
+        return ~finite | reset_inside | exploding
 
     # ------------------------------------------------------------------ derived state
     def _update_derived(self) -> None:

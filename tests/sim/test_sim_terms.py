@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 import torch
 
@@ -108,3 +109,13 @@ def test_scale_actions_zero_is_stand_and_ones_are_limits():
     q = torch.tensor([p.default_arm]) + 0.2
     a = torch.tensor(R.arm_to_action(q[0].numpy(), p))[None]
     assert torch.allclose(R.scale_actions(torch.cat([torch.zeros(1, 4), a], 1), torch.zeros(1), p)[0, 4:], q[0].double())
+
+
+def test_numpy_action_scaling_matches_torch():
+    g = torch.Generator().manual_seed(0)
+    a = torch.rand(50, 10, generator=g, dtype=torch.float64) * 3 - 1.5
+    yaw = torch.rand(50, generator=g, dtype=torch.float64) * 6 - 3
+    want = R.scale_actions(a, yaw)
+    consts = tuple(c.numpy() for c in R.scale_constants())
+    got = R.scale_actions_np(a.numpy(), np.cos(yaw.numpy()), np.sin(yaw.numpy()), consts)
+    assert np.allclose(got, want.numpy(), atol=1e-12)
