@@ -319,12 +319,13 @@ class CgxVecEnv(VecEnv):
             fe[newly] = self.episode_length_buf.numpy()[newly] * self.dt
         if self.spec.joint_limit_fraction:
             self.limit_frac_sum += self.joint_limit_fraction()
-        # terminations.base_object_contact / object_tipped / time_out, on numpy views
-        tipover = tilt > self.spec.max_tilt_deg if self.kind == "free" else np.zeros_like(contact)
+        # the termination terms (torch, cgx.sim.mdp.terminations), combined in numpy views
+        contact = terminations.base_object_contact(self).numpy()
+        tipover = terminations.object_tipped(self, self.spec.max_tilt_deg).numpy() if self.kind == "free" else np.zeros_like(contact)
         nb["collided"] |= contact
         nb["tipped"] |= tipover
         terminated = (contact | tipover) if self.spec.terminate_on_tipover else contact.copy()
-        time_outs_np = (self.episode_length_buf.numpy() >= self.max_episode_length) | bad_np
+        time_outs_np = terminations.time_out(self).numpy() | bad_np
         terminated &= ~bad_np
         dones_np = terminated | time_outs_np
         dones, time_outs = torch.from_numpy(dones_np), torch.from_numpy(time_outs_np)
