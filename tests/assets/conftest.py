@@ -9,19 +9,11 @@ import pytest
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
-def small_config(**counts):
-    """The shipped config with small per-set counts (the tests build a few objects per set)."""
-    from cgx.config import default_config
-
-    cfg = default_config().assets
-    for name, n in counts.items():
-        getattr(cfg.sets, name).count = n
-    return cfg
-
-
 @pytest.fixture(scope="session")
 def small_assets(tmp_path_factory):
     """(config, root) with every set built small."""
+    from assets_helpers import small_config
+
     from cgx.assets.library import build_sets
 
     cfg = small_config(boxes=3, chairs_procedural=4, chairs_ikea_style=4, dishwasher=1)
@@ -31,15 +23,9 @@ def small_assets(tmp_path_factory):
 
 
 def _available_sets():
-    """Sets whose generators exist in this checkout (built incrementally, one step at a time)."""
-    import importlib.util
+    from cgx.assets.library import SET_NAMES
 
-    sets = ["boxes", "chairs-procedural"]
-    if importlib.util.find_spec("cgx.assets.ikea"):
-        sets.append("chairs-ikea-style")
-    if importlib.util.find_spec("cgx.assets.articulated"):
-        sets.append("dishwasher")
-    return sets
+    return list(SET_NAMES)
 
 
 @pytest.fixture(scope="session")

@@ -10,7 +10,7 @@ import pytest
 from cgx.assets.library import build_sets, load_set, object_hash, read_manifest
 from cgx.errors import CgxError
 
-from conftest import small_config
+from assets_helpers import small_config
 
 
 def test_second_build_does_nothing_and_force_rebuilds(tmp_path):
