@@ -315,7 +315,11 @@ def _validate(cfg: Config) -> None:
     known_sets = {_yaml_key(x.name) for x in dataclasses.fields(AssetSetsConfig)}
     for name, t in cfg.tasks.items():
         for i, s in enumerate(t.sets):
-            _check(s in known_sets, f, f"tasks.{name}.sets[{i}]", s, f"no such asset set (known: {', '.join(sorted(known_sets))})")
+            # An imported set (``cgx assets import --set NAME``) is known by its manifest on disk.
+            imported = (Path(cfg.assets.out) / s / "manifest.json").exists()
+            _check(s in known_sets or imported, f, f"tasks.{name}.sets[{i}]", s,
+                   f"no such asset set (generated: {', '.join(sorted(known_sets))}; "
+                   f"an imported set must exist as {cfg.assets.out}/<set>/manifest.json)")
         _check(t.episode_length_s > 0, f, f"tasks.{name}.episode_length_s", t.episode_length_s, "must be positive")
     c = cfg.assets.contacts
     _check(c.count >= 1, f, "assets.contacts.count", c.count, "must be at least 1")
