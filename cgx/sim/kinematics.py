@@ -4,6 +4,9 @@ Why compute kinematics here rather than read MuJoCo sensors: ``mujoco.rollout`` 
 computed at the start of each physics step (one substep behind the returned state), and a reset env
 has no sensor data at all until it is stepped. Forward kinematics of the robot's serial chain from the
 state itself is exact for both, and cheap when batched over all envs.
+
+Two flavours: torch functions on (N, 3) tensors (the reference, used by the term functions and
+tests) and numpy functions in "rows" layout (used by the env's per-step hot path).
 """
 
 from __future__ import annotations
@@ -28,22 +31,6 @@ def quat_to_mat(q: torch.Tensor) -> torch.Tensor:
     return r.reshape(*q.shape[:-1], 3, 3)
 
 
-def axis_angle_mat(axis: torch.Tensor, angle: torch.Tensor) -> torch.Tensor:
-    """Rotation about a fixed unit ``axis`` (3,) by ``angle`` (N,) -> (N, 3, 3) (Rodrigues)."""
-    k = axis / axis.norm()
-    kx = torch.tensor([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]], dtype=angle.dtype)
-    s, c = torch.sin(angle)[:, None, None], torch.cos(angle)[:, None, None]
-    eye = torch.eye(3, dtype=angle.dtype)
-    return eye + s * kx + (1 - c) * (kx @ kx)
-
-
-def yaw_mat(yaw: torch.Tensor) -> torch.Tensor:
-    """(N,) yaw -> (N, 3, 3) rotation about world z."""
-    c, s = torch.cos(yaw), torch.sin(yaw)
-    z, o = torch.zeros_like(yaw), torch.ones_like(yaw)
-    return torch.stack([c, -s, z, s, c, z, z, z, o], dim=-1).reshape(-1, 3, 3)
-
-
 def world_to_base(v: torch.Tensor, yaw: torch.Tensor, cs: tuple[torch.Tensor, torch.Tensor] | None = None) -> torch.Tensor:
     """Rotate world-frame vectors (N, 3) into the (yaw-only) base frame (``cs``: cached cos/sin of yaw)."""
     c, s = cs if cs is not None else (torch.cos(yaw), torch.sin(yaw))
@@ -57,49 +44,6 @@ def tilt_deg(quat: torch.Tensor) -> torch.Tensor:
     n = (quat * quat).sum(-1).clamp_min(1e-12)
     zz = 1 - 2 * (x * x + y * y) / n
     return torch.rad2deg(torch.arccos(zz.clamp(-1.0, 1.0)))
-
-
-class SerialChain:
-    """Forward kinematics of a chain of bodies with one hinge each, parameters read from a model.
-
-    ``bodies`` are the chain's body names from the first child of the root body to the last; each
-    body's single hinge joint must sit at its origin (true for cgx's arm). ``site`` is a site on the
-    last body. The chain's root frame is given per call (position (N, 3), rotation (N, 3, 3)).
-    Rodrigues' matrices K and K^2 of every axis are precomputed: a call is ~20 batched tensor ops.
-    """
-
-    def __init__(self, model: mujoco.MjModel, bodies: tuple[str, ...], site: str, dtype=torch.float64):
-        self.offsets, self.rots, self.k1, self.k2 = [], [], [], []
-        eye = torch.eye(3, dtype=dtype)
-        for name in bodies:
-            bid = model.body(name).id
-            jid = model.body_jntadr[bid]
-            if model.body_jntnum[bid] != 1 or model.jnt_type[jid] != mujoco.mjtJoint.mjJNT_HINGE:
-                raise ValueError(f"body {name!r} must have exactly one hinge")
-            if np.abs(model.jnt_pos[jid]).max() > 1e-12:
-                raise ValueError(f"hinge of {name!r} must be at the body origin")
-            self.offsets.append(torch.tensor(model.body_pos[bid], dtype=dtype))
-            r0 = quat_to_mat(torch.tensor(model.body_quat[bid], dtype=dtype))
-            self.rots.append(None if torch.allclose(r0, eye) else r0)
-            k = torch.tensor(model.jnt_axis[jid], dtype=dtype)
-            k = k / k.norm()
-            kx = torch.tensor([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]], dtype=dtype)
-            self.k1.append(kx)
-            self.k2.append(kx @ kx)
-        sid = model.site(site).id
-        self.site_pos = torch.tensor(model.site_pos[sid], dtype=dtype)
-        self.eye = eye
-
-    def site_position(self, root_pos: torch.Tensor, root_rot: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
-        """World position (N, 3) of the site for joint angles ``q`` (N, len(bodies))."""
-        s, c1 = torch.sin(q)[:, :, None, None], (1 - torch.cos(q))[:, :, None, None]
-        pos, rot = root_pos, root_rot
-        for k, (off, r0) in enumerate(zip(self.offsets, self.rots)):
-            pos = pos + rot @ off
-            if r0 is not None:
-                rot = rot @ r0
-            rot = rot @ (self.eye + s[:, k] * self.k1[k] + c1[:, k] * self.k2[k])
-        return pos + rot @ self.site_pos
 
 
 def quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:

@@ -26,7 +26,6 @@ later replace it behind the same 10-D action interface (4 base commands + 6 arm 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import mujoco

@@ -119,3 +119,24 @@ def test_numpy_action_scaling_matches_torch():
     consts = tuple(c.numpy() for c in R.scale_constants())
     got = R.scale_actions_np(a.numpy(), np.cos(yaw.numpy()), np.sin(yaw.numpy()), consts)
     assert np.allclose(got, want.numpy(), atol=1e-12)
+
+
+def test_torch_and_numpy_rows_kinematics_agree():
+    from cgx.sim import kinematics as K
+
+    g = torch.Generator().manual_seed(3)
+    q = torch.nn.functional.normalize(torch.randn(40, 4, generator=g, dtype=torch.float64), dim=1)
+    v = torch.randn(40, 3, generator=g, dtype=torch.float64)
+    rot = K.quat_to_mat(q)
+    ref = (rot @ v[:, :, None])[:, :, 0]
+    assert torch.allclose(K.quat_rotate(q, v), ref, atol=1e-12)
+    assert np.allclose(K.quat_rotate_rows(q.numpy().T, v.numpy().T).T, ref.numpy(), atol=1e-12)
+    c0, c1 = K.quat_axes_rows(q.numpy().T)
+    assert np.allclose(c0.T, rot[:, :, 0].numpy()) and np.allclose(c1.T, rot[:, :, 1].numpy())
+    tilt = torch.rad2deg(torch.arccos(rot[:, 2, 2].clamp(-1, 1)))
+    assert torch.allclose(K.tilt_deg(q), tilt, atol=1e-6) and np.allclose(K.tilt_deg_rows(q.numpy().T), tilt.numpy(), atol=1e-6)
+    k = torch.nn.functional.normalize(torch.randn(40, 3, generator=g, dtype=torch.float64), dim=1)
+    ang = torch.rand(40, generator=g, dtype=torch.float64) * 3
+    qa = torch.cat([torch.cos(ang / 2)[:, None], k * torch.sin(ang / 2)[:, None]], 1)  # same rotation as a quaternion
+    assert np.allclose(K.rotate_about_rows(k.numpy().T, ang.numpy(), v.numpy().T).T, K.quat_rotate(qa, v).numpy(), atol=1e-12)
+    assert torch.allclose(K.rotate_about(k, ang, v), K.quat_rotate(qa, v), atol=1e-12)
