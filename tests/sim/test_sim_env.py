@@ -84,7 +84,8 @@ def test_same_seed_same_observations_for_100_steps(make):
     assert not torch.equal(a, c)
 
 
-def test_forced_nan_resets_that_env_only(make):
+def test_forced_nan_resets_that_env_only(make, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its instability warning to ./MUJOCO_LOG.TXT
     a, b = make("box_push", num_envs=4, seed=7), make("box_push", num_envs=4, seed=7)
     zero = torch.zeros(4, 10)
     for _ in range(5):
