@@ -66,6 +66,32 @@ def _clear_run_dir(run_dir: Path) -> None:
 
 
 @user_errors
+def _ensure_assets(specs) -> None:
+    """Build the asset sets the planned runs need and lack, once, before any worker starts.
+
+    A fresh checkout then runs `cgx run` directly; building here (not in each worker) keeps
+    parallel runs from racing to build the same set. Up-to-date sets cost a manifest read.
+    """
+    import dataclasses
+
+    from cgx.assets.library import build_sets
+
+    seen = set()
+    for s in specs:
+        cfg = s.config()
+        task = cfg.tasks.get(s.task)
+        if task is None or not task.sets:
+            continue  # e.g. toy_push: no assets
+        key = (json.dumps(dataclasses.asdict(cfg.assets), sort_keys=True, default=str), tuple(task.sets))
+        if key in seen:
+            continue
+        seen.add(key)
+        status = build_sets(cfg.assets, Path(cfg.assets.out), only=list(task.sets), progress=True)
+        built = [name for name, st in status.items() if st != "up to date"]
+        if built:
+            console.print(f"assets: built {', '.join(built)} into {cfg.assets.out}", highlight=False, soft_wrap=True)
+
+
 def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor, runs_dir, db, force, no_eval,
          grid, dry_run, slurm_partition, slurm_time_min, slurm_cpus, as_json):
     from cgx.errors import CgxError
@@ -106,6 +132,8 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
                 console.print(f"{r['key']}  {r['config_hash']}  {r['updates']} updates  {r['run_dir']}", highlight=False, soft_wrap=True)
             console.print(f"{len(rows)} runs (dry run: nothing written)")
         return
+
+    _ensure_assets(specs)
 
     from cgx.experiments.progress import SweepProgress
     from cgx.experiments.store import Store

@@ -40,3 +40,19 @@ def test_box_push_smoke_sweep_writes_finished_runs_and_valid_outcomes(tmp_path):
     assert set(eps["outcome"]) <= set(OUTCOMES)
     assert ((eps["success"] == 1) == (eps["outcome"] == "success")).all()
     assert {"reward/task", "reward/exploration", "reward/regularisation", "weight/exploration"} <= set(metrics["name"])
+
+
+def test_run_builds_missing_assets_first(tmp_path):
+    """A fresh checkout has no assets/: `cgx run` builds the sets its tasks need before training."""
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    assets = tmp_path / "fresh-assets"
+    cgx = [sys.executable, "-m", "cgx", "-c", str(ROOT / "experiments.yaml"),
+           "--set", f"assets.out={assets}", "--set", "assets.sets.boxes.count=2"]
+    res = subprocess.run(cgx + ["run", "--task", "box_push", "--method", "mc+ws", "--seeds", "1", "--profile", "smoke",
+                                "--no-eval"], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr + res.stdout
+    assert "assets: built boxes" in res.stdout
+    assert (assets / "boxes" / "manifest.json").exists()
+    assert not (assets / "chairs-procedural").exists()  # only what the task needs
+    with Store(tmp_path / "results.sqlite") as s:
+        assert s.runs_df()["status"].tolist() == ["finished"]
