@@ -88,8 +88,7 @@ profiles:
 profile: cpu
 seeds: 5
 
-evaluation:
-  episodes: 100
+evaluation:                     # episodes per run: profiles.<name>.eval_episodes
   deterministic: true           # mean action; --stochastic samples
   seed_offset: 10000
 
@@ -103,16 +102,12 @@ ablations:
   # runs/<task>/<method>/<variant>/seed<k>, and the `variant` column in the store).
   # `cgx run --ablation NAME`; `cgx run --set KEY=a,b,c` makes ad-hoc variants the same way.
   # Keys under `method.` go to the learner's train cfg (cgx.rl.methods.build_train_cfg overrides).
-  # Contact-candidate variants use their own asset folder: build it first, e.g.
-  #   cgx --set assets.contacts.count=5 --set assets.out=assets/contacts-5 assets build
+  # Contact-candidate variants use their own asset folder (cgx run builds it when missing).
+  # The paper's 25 candidates is plain mc+ws: compare contacts-5 / contacts-100 against it.
   contacts-5:
     method: mc+ws
     description: 5 contact candidates per object (paper - too few, the policy over-tracks them)
     set: {assets.contacts.count: 5, assets.out: assets/contacts-5}
-  contacts-25:
-    method: mc+ws
-    description: 25 contact candidates per object (the paper's choice; same as mc+ws, for side-by-side)
-    set: {assets.contacts.count: 25}
   contacts-100:
     method: mc+ws
     description: 100 contact candidates per object (paper - exploration degenerates toward uniform sampling)

@@ -162,7 +162,9 @@ class ProfileConfig:
 
 @dataclass
 class EvaluationConfig:
-    episodes: int = 100
+    """How runs are evaluated. The number of episodes is a budget, so it lives in the profile
+    (``profiles.<name>.eval_episodes``); ``cgx eval --episodes`` overrides it."""
+
     deterministic: bool = True
     seed_offset: int = 10_000
 
@@ -400,9 +402,27 @@ def load_config(path: str | Path = DEFAULT_CONFIG, overrides: list[str] | dict[s
     return from_raw(raw, str(path))
 
 
+BUILTIN_RAW = {"profiles": {"cpu": {}}}
+"""The raw tree used when there is no experiments.yaml at all (an installed package, no repo)."""
+
+
+def default_config_path() -> Path | None:
+    """./experiments.yaml, else the file shipped in cgx's repo, else None (built-in defaults)."""
+    for path in (Path(DEFAULT_CONFIG), Path(__file__).resolve().parent.parent / DEFAULT_CONFIG):
+        if path.exists():
+            return path
+    return None
+
+
+def resolve_raw(path: str | Path | None = None, overrides: list[str] | dict[str, Any] | None = None) -> tuple[dict, str]:
+    """The raw YAML tree (``path``, else :func:`default_config_path`) with overrides, and its source name."""
+    path = Path(path) if path is not None else default_config_path()
+    raw, source = (read_yaml(path), str(path)) if path is not None else (copy.deepcopy(BUILTIN_RAW), "<defaults>")
+    if overrides:
+        raw = apply_overrides(raw, overrides)
+    return raw, source
+
+
 def default_config() -> Config:
-    """The config used when no experiments.yaml is found: the file shipped with cgx's repo, else defaults."""
-    here = Path(__file__).resolve().parent.parent / DEFAULT_CONFIG
-    if here.exists():
-        return load_config(here)
-    return from_raw({"profiles": {"cpu": {}}}, "<defaults>")
+    """The config used when no --config is given (see :func:`default_config_path`)."""
+    return from_raw(*resolve_raw())

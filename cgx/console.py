@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import functools
 import sys
-from pathlib import Path
 from typing import Any, Callable
 
 import typer
 from rich.console import Console
 
-from cgx.config import Config, ConfigError, load_config, default_config, DEFAULT_CONFIG
+from cgx.config import Config, ConfigError, from_raw, resolve_raw
 from cgx.errors import CgxError
 
 console = Console(stderr=False)
@@ -41,21 +40,16 @@ def user_errors(fn: Callable) -> Callable:
     return wrapper
 
 
-def get_config(ctx: typer.Context, overrides: list[str] | None = None) -> Config:
-    """The config named by the global ``--config`` (default ./experiments.yaml), with overrides."""
+def raw_config(ctx: typer.Context, overrides: list[str] | None = None) -> tuple[dict, str]:
+    """The raw config tree named by the global ``--config`` (default: ./experiments.yaml, else cgx's
+    own) with the global ``--set`` overrides and ``overrides`` applied; and its source name."""
     obj = ctx.find_root().obj or {}
-    path = obj.get("config")
-    overrides = list(obj.get("set", []) or []) + list(overrides or [])
-    if path is None:
-        path = Path(DEFAULT_CONFIG)
-        if not path.exists():
-            cfg = default_config()
-            if overrides:
-                from cgx.config import apply_overrides, from_raw, read_yaml
+    return resolve_raw(obj.get("config"), list(obj.get("set", []) or []) + list(overrides or []))
 
-                return from_raw(apply_overrides(read_yaml(cfg.source), overrides), cfg.source)
-            return cfg
-    return load_config(path, overrides)
+
+def get_config(ctx: typer.Context, overrides: list[str] | None = None) -> Config:
+    """The validated config of :func:`raw_config`."""
+    return from_raw(*raw_config(ctx, overrides))
 
 
 def print_json(data: Any) -> None:

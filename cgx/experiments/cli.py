@@ -20,20 +20,10 @@ db_app = typer.Typer(help="The results store (results.sqlite).", no_args_is_help
 
 def _base_raw(ctx: typer.Context) -> tuple[dict, str]:
     """The raw experiments.yaml tree with the global --set overrides, validated; and its file name."""
-    from cgx.config import DEFAULT_CONFIG, apply_overrides, default_config, from_raw, read_yaml
+    from cgx.config import from_raw
+    from cgx.console import raw_config
 
-    obj = ctx.find_root().obj or {}
-    path = obj.get("config")
-    overrides = list(obj.get("set", []) or [])
-    if path is None:
-        path = Path(DEFAULT_CONFIG)
-        if not path.exists():
-            src = default_config().source
-            path = None if src == "<defaults>" else Path(src)
-    raw = read_yaml(path) if path is not None else {"profiles": {"cpu": {}}}
-    source = str(path) if path is not None else "<defaults>"
-    if overrides:
-        raw = apply_overrides(raw, overrides)
+    raw, source = raw_config(ctx)
     from_raw(raw, source)  # validate now: a bad file or --set fails before anything else
     return raw, source
 
@@ -92,6 +82,7 @@ def _ensure_assets(specs) -> None:
             console.print(f"assets: built {', '.join(built)} into {cfg.assets.out}", highlight=False, soft_wrap=True)
 
 
+@user_errors
 def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor, runs_dir, db, force, no_eval,
          grid, dry_run, slurm_partition, slurm_time_min, slurm_cpus, as_json):
     from cgx.errors import CgxError

@@ -20,9 +20,11 @@ from pathlib import Path
 from typing import Any
 
 from cgx.config import Config, from_raw
+from cgx.errors import CgxError
 
-# Profile fields that change how fast a run goes, never what it computes.
-EXECUTION_ONLY = ("torch_threads", "sim_threads")
+# Profile fields that never change what training computes: how fast it goes (threads), how often
+# it checkpoints, how many evaluation episodes follow. Changing them must not force a retrain.
+EXECUTION_ONLY = ("torch_threads", "sim_threads", "save_interval", "eval_episodes")
 
 
 @dataclass
@@ -73,18 +75,31 @@ class RunSpec:
 def identity_dict(cfg: Config, task: str, method: str, overrides: dict, train_cfg: dict) -> dict:
     d = cfg.to_dict()
     task_cfg = d["tasks"].get(task, {})
-    sets = {s.replace("-", "_") for s in task_cfg.get("sets", [])}
     profile = {k: v for k, v in d["profiles"][cfg.profile].items() if k not in EXECUTION_ONLY}
     return {
         "task": task,
         "task_cfg": task_cfg,
-        "assets": {"contacts": d["assets"]["contacts"], "sets": {s: d["assets"]["sets"][s] for s in sorted(sets)}},
+        "assets": {"contacts": d["assets"]["contacts"],
+                   "sets": {s: _set_identity(d, cfg.assets.out, s) for s in sorted(task_cfg.get("sets", []))}},
         "profile": cfg.profile,
         "profile_cfg": profile,
         "method": method,
         "overrides": overrides,
-        "train_cfg": train_cfg,
+        "train_cfg": {k: v for k, v in train_cfg.items() if k not in EXECUTION_ONLY},  # rsl_rl's save_interval
     }
+
+
+def _set_identity(d: dict, assets_out: str, name: str) -> Any:
+    """A generated set is known by its generator config (generation is deterministic, so this holds
+    before the set is built); an imported set by the object hashes in its manifest on disk."""
+    key = name.replace("-", "_")
+    if key in d["assets"]["sets"]:
+        return d["assets"]["sets"][key]
+    manifest = Path(assets_out) / name / "manifest.json"
+    if not manifest.exists():
+        raise CgxError(f"asset set {name!r}: not a generated set and no {manifest} (import it with `cgx assets import`)")
+    objects = json.loads(manifest.read_text()).get("objects", [])
+    return {"imported": sorted((o["name"], o["hash"]) for o in objects)}
 
 
 def canonical_json(data: Any) -> str:

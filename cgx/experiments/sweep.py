@@ -6,7 +6,7 @@ the cartesian product when several keys are given). The variant is part of the r
 own folder, its own ``variant`` column, its own config hash.
 
 Override keys are config keys (``assets.contacts.count``), validated exactly like experiments.yaml,
-or learner keys under ``method.`` (``method.advantage_normalisation``), which are handed, prefix
+or learner keys under ``method.`` (``method.advantage_mix=raw``, ``method.algorithm.group_schedules...``), which are handed, prefix
 dropped, to ``cgx.rl.methods.build_train_cfg(method, profile, overrides)``.
 
 Everything here is validated before anything is written: a bad value is a one-line ConfigError.
@@ -164,6 +164,8 @@ def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: 
             cfg_over, method_over = split_overrides(overrides)
             raw = apply_overrides(base_raw, cfg_over, file=f"ablations.{ablation}" if ablation else "--set")
             raw["profile"] = profile
+            # absolute (not part of the hash): `cgx eval` / `cgx play` may run from another directory
+            raw.setdefault("assets", {})["out"] = str(Path(from_raw(raw, source).assets.out).resolve())
             cfg = from_raw(raw, source)
             prof = cfg.profiles[profile]
             try:

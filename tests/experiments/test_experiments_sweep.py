@@ -121,3 +121,31 @@ def test_seeds_and_names():
         parse_seeds(None, "1,x", 5)
     assert safe_name("a.b=[1,2]") == "a.b=_1,2"
     assert run_dir_for("r", "t", "mc+ws", "", 3) == Path("r/t/mc+ws/seed3")
+
+
+def test_execution_only_profile_keys_do_not_change_the_hash():
+    base = _plan()[0].config_hash
+    raw = dict(RAW, profiles={**RAW["profiles"], "smoke": {**RAW["profiles"]["smoke"], "eval_episodes": 99,
+                                                           "save_interval": 1, "torch_threads": 2}})
+    assert plan_runs(raw, "experiments.yaml", tasks=["box_push"], methods=["mc+ws"], ablations=None, seeds=[0],
+                     profile="smoke", grid=[], runs_root="runs")[0].config_hash == base
+    raw["profiles"]["smoke"]["updates"] = 5
+    assert plan_runs(raw, "experiments.yaml", tasks=["box_push"], methods=["mc+ws"], ablations=None, seeds=[0],
+                     profile="smoke", grid=[], runs_root="runs")[0].config_hash != base
+
+
+def test_imported_sets_are_known_by_their_manifest(tmp_path):
+    import json
+
+    out = tmp_path / "assets"
+    manifest = out / "my-chairs" / "manifest.json"
+    manifest.parent.mkdir(parents=True)
+    manifest.write_text(json.dumps({"set": "my-chairs", "objects": [{"name": "a", "hash": "1", "path": "a"}]}))
+    raw = dict(RAW, assets={**RAW["assets"], "out": str(out)},
+               tasks={**RAW["tasks"], "chair_transport": {"sets": ["my-chairs"]}})
+    plan = lambda: plan_runs(raw, "experiments.yaml", tasks=["chair_transport"], methods=["mc+ws"], ablations=None,
+                             seeds=[0], profile="smoke", grid=[], runs_root="runs")[0]
+    first = plan()
+    assert first.raw["assets"]["out"] == str(out.resolve())
+    manifest.write_text(json.dumps({"set": "my-chairs", "objects": [{"name": "a", "hash": "2", "path": "a"}]}))
+    assert plan().config_hash != first.config_hash  # new object content, new run identity
