@@ -291,9 +291,9 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Train (and evaluate) every (task, method/ablation, variant, seed); resumable, into the store.
 
-        Each run gets runs/<task>/<method>(/<variant>)/seed<k>/ (config, run.json with the git commit,
-        checkpoints/, tb/ TensorBoard logs, train.log). A run finished before with the same config
-        hash and seed is skipped unless --force; an interrupted one resumes from its last checkpoint.
+        Each run gets runs/<task>/<method>(/<variant>)/seed<k>/ (config, run.json with the git commit, checkpoints/, tb/ TensorBoard logs, train.log). A run finished before with the same config hash and seed is skipped unless --force; an interrupted one resumes from its last checkpoint. Missing asset sets are built first.
+
+        Here --set KEY=a,b,c makes variants (one run per value, a grid over several keys); the global `cgx --set KEY=VALUE run ...` changes the base config instead.
         """
         _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor, runs_dir, db, force, no_eval,
              grid, dry_run, slurm_partition, slurm_time_min, slurm_cpus, as_json)
@@ -313,8 +313,7 @@ def register(app: typer.Typer) -> None:
         db: Optional[Path] = typer.Option(None, "--db", help="Results store (default: paths.db)."),
         as_json: bool = typer.Option(False, "--json"),
     ) -> None:
-        """Evaluate stored runs: exactly N episodes per run, one store row per episode (replacing that
-        checkpoint's previous evaluation)."""
+        """Evaluate stored runs: exactly N episodes per run, one store row per episode (replacing that checkpoint's previous evaluation)."""
         _eval(ctx, run_ids, task, method, variant, seed, checkpoint, episodes, stochastic, num_envs, db, as_json)
 
     def status(
