@@ -38,8 +38,8 @@ from cgx.errors import CgxError
 from cgx.experiments import checkpoints as ck
 from cgx.experiments.identity import RunSpec
 from cgx.experiments.store import Store, now
+from cgx.sim.tasks import GROUP_NAMES as GROUPS
 
-GROUPS = ("task", "exploration", "regularisation")
 SUCCESS_WINDOW = 100  # episodes; the training success rate is over the last this many finished episodes
 
 

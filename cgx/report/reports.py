@@ -19,6 +19,7 @@ from cgx.errors import CgxError
 from cgx.report import figures, stats, tables
 from cgx.report.data import GROUP, Selection, Store, describe, extras_column, groups_in_order, tasks_in_order
 from cgx.report.names import PROPOSED, label, outcome_name, task_name
+from cgx.sim.tasks import GROUP_NAMES as WEIGHT_GROUPS
 from cgx.sim.tasks import OUTCOMES
 
 # fig5's outcome order (the paper's figure): success, then the failure modes it discusses;
@@ -26,7 +27,6 @@ from cgx.sim.tasks import OUTCOMES
 FIG5_OUTCOMES = ("success", "missed_contact", "tipover", "timeout")
 CURVE_METRICS = ("success_rate", "reward/task", "reward/exploration", "reward/regularisation")
 EPISODE_GROUP = "log/Episode_Group/"  # the env's per-episode group sums, as logged by the trainer
-WEIGHT_GROUPS = ("task", "exploration", "regularisation")
 REPORTS = ("fig5", "table", "curves", "schedule", "goals", "dishwasher", "stats")
 
 

@@ -38,7 +38,8 @@ from tensordict import TensorDict
 
 from cgx.errors import CgxError
 
-GROUP_NAMES = ("task", "exploration", "regularisation")
+from cgx.rl.methods import INITIAL_WEIGHTS
+from cgx.sim.tasks import GROUP_NAMES
 OUTCOME_SUCCESS, OUTCOME_MISSED, OUTCOME_TIMEOUT = 0, 3, 4  # indices into cgx.sim.tasks.OUTCOMES
 
 
@@ -90,7 +91,7 @@ class ToyPushEnv:
         self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
         self.completion_time = torch.full((n,), math.nan, device=dev)
         self.group_sums = torch.zeros(n, 3, device=dev)
-        self.group_weights = torch.tensor([0.75, 0.10, 0.15], device=dev)
+        self.group_weights = torch.tensor([INITIAL_WEIGHTS[g] for g in GROUP_NAMES], device=dev)
         angles = torch.arange(self.p.contact_candidates, device=dev) * (2 * math.pi / self.p.contact_candidates)
         self.candidates = self.p.block_radius * torch.stack([torch.cos(angles), torch.sin(angles)], dim=-1)
         self._reset(torch.arange(n, device=dev))

@@ -24,7 +24,12 @@ from typing import Any
 
 from cgx.errors import CgxError
 
-# Outcome classes of a finished episode, in order of precedence (first that applies wins).
+# The reward groups every env returns, in this column order (extras["reward_groups"]), and the
+# value heads of the multi-critic learner. The one definition; everything else imports it.
+GROUP_NAMES = ("task", "exploration", "regularisation")
+
+# Outcome classes of a finished episode; ``extras["episodes"]["outcome"]`` indexes this tuple. The
+# precedence between them is written down in cgx/sim/mdp/outcomes.py.
 OUTCOMES = ("success", "collision", "tipover", "missed_contact", "timeout")
 
 TASKS: dict[str, str] = {
