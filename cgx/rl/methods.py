@@ -56,6 +56,8 @@ MULTI_CRITIC_SETTINGS: dict[str, Any] = {
     "advantage_mix": "normalised",
     # 0: plain normalisation as rsl_rl's (the paper does not say it uses a floor).
     "advantage_std_floor": 0.0,
+    # Heads that bootstrap at every episode end, not only at time-outs (off: the paper's maths).
+    "terminal_bootstrap_groups": [],
 }
 
 MULTI_CRITIC_MIXES = ("normalised", "raw")

@@ -162,6 +162,11 @@ class MultiCriticPPO(PPO):
             paper's method) or ``"raw"`` (weighted sum of raw advantages, then rsl_rl's
             normalisation; equals single-critic GAE on the weighted reward).
         advantage_std_floor: lower bound on each head's advantage std in the normalised mix.
+        terminal_bootstrap_groups: heads (multi-critic only) that bootstrap at *every* episode end,
+            not only at time-outs: for them a terminal state is not the end of their return. Off by
+            default (the paper's maths). Why it exists: a group that is negative every step (the
+            regularisation penalties) otherwise rewards ending the episode early (see
+            reports/tuning.md).
     """
 
     def __init__(
@@ -177,6 +182,7 @@ class MultiCriticPPO(PPO):
         total_updates: int | None = None,
         advantage_mix: str = "normalised",
         advantage_std_floor: float = 0.0,
+        terminal_bootstrap_groups: Sequence[str] = (),
         **ppo_kwargs: Any,
     ) -> None:
         if ppo_kwargs.get("rnd_cfg") or ppo_kwargs.get("symmetry_cfg"):
@@ -207,6 +213,12 @@ class MultiCriticPPO(PPO):
         self.total_updates = total_updates
         self.advantage_mix = advantage_mix
         self.advantage_std_floor = float(advantage_std_floor)
+        bad = [g for g in terminal_bootstrap_groups if g not in self.groups]
+        if bad or (terminal_bootstrap_groups and not self.multi_critic):
+            raise CgxError(f"algorithm.terminal_bootstrap_groups = {list(terminal_bootstrap_groups)}: needs a multi-critic "
+                           f"method and groups among {list(self.groups)}")
+        self.terminal_bootstrap = torch.tensor([g in terminal_bootstrap_groups for g in self.groups],
+                                               dtype=torch.float, device=self.device)
         self.group_index = torch.tensor([self.group_names.index(g) for g in self.groups], device=self.device)
 
         self.update_count = 0
@@ -259,6 +271,11 @@ class MultiCriticPPO(PPO):
         if "time_outs" in extras:
             time_outs = extras["time_outs"].to(self.device).unsqueeze(1)
             self.transition.rewards = self.transition.rewards + self.gamma * self.transition.values * time_outs
+        if self.multi_critic and bool(self.terminal_bootstrap.any()):
+            ended = dones.to(self.device).float().reshape(-1, 1)
+            if "time_outs" in extras:
+                ended = ended * (1.0 - extras["time_outs"].to(self.device).float().reshape(-1, 1))
+            self.transition.rewards = self.transition.rewards + self.gamma * self.transition.values * ended * self.terminal_bootstrap
         self.storage.add_transition(self.transition)
         self.transition.clear()
         self.actor.reset(dones)

@@ -198,6 +198,7 @@ class CgxVecEnv(VecEnv):
         self.goal = torch.zeros(N, 3, **f64)
         self.target_idx = torch.zeros(N, dtype=torch.long)
         self.obj_start = torch.zeros(N, 3, **f64)
+        self.goal_dist0 = torch.zeros(N, **f64)  # object-goal distance at reset (relative position reward)
         self.obj_mass = torch.zeros(N, **f64)
         self.obj_friction = torch.zeros(N, **f64)
         self.contact = torch.zeros(N, dtype=torch.bool)
@@ -333,6 +334,8 @@ class CgxVecEnv(VecEnv):
         extras: dict[str, Any] = {"reward_groups": groups.float(), "time_outs": time_outs}
         nbad = int(bad_np.sum()) if any_bad else 0
         log: dict[str, float] = {"Physics/resets": float(nbad)}
+        # per-step mean hook-to-contact-target distance: whether exploration brings the hook to the object
+        log["Metrics/ee_target_distance"] = float((self.ee_pos - self.target_pos).norm(dim=1).mean())
         self.physics_resets_total += nbad
         finished = torch.from_numpy(np.flatnonzero(dones_np & ~bad_np))
         extras["episodes"] = self._episode_records(finished)
@@ -586,6 +589,7 @@ class CgxVecEnv(VecEnv):
         self.limit_frac_sum[ids] = 0.0
         self._update_derived()
         self.obj_start[ids] = self.obj_pos[ids]
+        self.goal_dist0[ids] = self.goal_err[ids].norm(dim=1)
         self._obs = self._compute_obs()
         return self._obs
 

@@ -36,7 +36,8 @@ def _build(cfg, env, seed=0):
 def _stock_cfg(cfg):
     stock = {k: v for k, v in cfg.items()}
     alg = dict(cfg["algorithm"])
-    for k in ("multi_critic", "groups", "group_schedules", "total_updates", "advantage_mix", "advantage_std_floor"):
+    for k in ("multi_critic", "groups", "group_schedules", "total_updates", "advantage_mix", "advantage_std_floor",
+              "terminal_bootstrap_groups"):
         alg.pop(k)
     alg["class_name"] = "rsl_rl.algorithms:PPO"
     stock["algorithm"] = alg
@@ -129,6 +130,32 @@ def test_per_head_time_out_bootstrap_does_not_touch_env_buffers():
     expected = original + alg.gamma * values * time_outs.unsqueeze(1)
     torch.testing.assert_close(alg.storage.rewards[0], expected)
     assert alg.storage.values.shape == (cfg["num_steps_per_env"], 16, 3)
+
+
+def test_terminal_bootstrap_groups_bootstrap_only_their_heads_at_terminations():
+    cfg = build_train_cfg("mc", _profile(), {"terminal_bootstrap_groups": ["regularisation"]})
+    cfg["multi_gpu"] = None
+    env = make_env(None, 16, seed=0)
+    alg = _build(cfg, env)
+    obs = env.get_observations()
+    groups = torch.randn(16, 3)
+    dones = torch.zeros(16, dtype=torch.bool)
+    dones[::2] = True
+    time_outs = torch.zeros(16, dtype=torch.bool)
+    time_outs[::4] = True  # half of the episode ends are time-outs, half terminations
+    with torch.inference_mode():
+        alg.act(obs)
+        values = alg.transition.values.clone()
+        alg.process_env_step(obs, torch.zeros(16), dones.long(), {"reward_groups": groups, "time_outs": time_outs})
+    terminal = (dones & ~time_outs).float().unsqueeze(1)
+    expected = groups + alg.gamma * values * time_outs.unsqueeze(1)
+    expected[:, 2:] += alg.gamma * values[:, 2:] * terminal  # only the regularisation head, only at terminations
+    torch.testing.assert_close(alg.storage.rewards[0], expected)
+    # a single critic has no per-group head to bootstrap: refused
+    cfg = build_train_cfg("ppo", _profile(), {"terminal_bootstrap_groups": ["regularisation"]})
+    cfg["multi_gpu"] = None
+    with pytest.raises(CgxError, match="terminal_bootstrap_groups"):
+        _build(cfg, env)
 
 
 def test_single_critic_scalarises_groups_with_current_weights():

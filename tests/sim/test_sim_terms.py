@@ -40,6 +40,24 @@ def test_position_and_contact_tracking_kernels():
     assert out[2] > 0.1
 
 
+def test_relative_position_tracking_is_zero_until_the_object_moves():
+    err = torch.stack([T(1.5, 0, 0), T(1.0, 0, 0), T(0, 2.0, 0)])
+    env = SimpleNamespace(goal_err=err, goal_dist0=T(1.5, 1.5, 1.5))
+    out = rewards.object_position_tracking(env, std=1.0, relative=True)
+    assert torch.allclose(out, T(0.0, math.tanh(1.5) - math.tanh(1.0), math.tanh(1.5) - math.tanh(2.0)))
+    # same slope in d as the absolute form: they differ by a per-episode constant
+    absolute = rewards.object_position_tracking(env, std=1.0)
+    assert torch.allclose(out - absolute, (torch.tanh(env.goal_dist0) - 1.0))
+
+
+def test_failure_termination_flags_collision_and_terminating_tipover():
+    spec = SimpleNamespace(terminate_on_tipover=True, max_tilt_deg=35.0)
+    env = SimpleNamespace(contact=torch.tensor([True, False, False]), obj_tilt=T(0.0, 40.0, 10.0), kind="free", spec=spec)
+    assert rewards.failure_termination(env).tolist() == [1.0, 1.0, 0.0]
+    spec.terminate_on_tipover = False  # a tilt that does not end the episode is no failure
+    assert rewards.failure_termination(env).tolist() == [1.0, 0.0, 0.0]
+
+
 def test_action_rate_and_limits():
     a = torch.stack([T(*([0.5] * 10)), T(*([0.0] * 10))])
     p = torch.zeros(2, 10, dtype=torch.float64)

@@ -22,9 +22,20 @@ def object_velocity_to_goal(env, max_speed: float = 1.0) -> torch.Tensor:
     return ((env.obj_vel * err).sum(dim=1) / dist).clamp(-max_speed, max_speed)
 
 
-def object_position_tracking(env, std: float = 1.0) -> torch.Tensor:
-    """1 - tanh(d / std) of the object-goal distance d: still sloped across the whole 2 m goal disk."""
-    return 1.0 - torch.tanh(env.goal_err.norm(dim=1) / std)
+def object_position_tracking(env, std: float = 1.0, relative: bool = False) -> torch.Tensor:
+    """1 - tanh(d / std) of the object-goal distance d: still sloped across the whole 2 m goal disk.
+
+    ``relative``: tanh(d0 / std) - tanh(d / std) instead, d0 the distance at the episode's reset
+    (``env.goal_dist0``). Same slope in d, shifted by a per-episode constant so that it is 0 until
+    the object moves. Why: the absolute form pays ~0.1-0.3 per step whatever the robot does, an
+    "alive bonus" that makes every terminating outcome (collision, tipover) cost the task critic
+    the rest of the episode's reward, so the task head (weight 0.75) teaches the robot to keep
+    away from the object before it has ever pushed it (measured: see reports/tuning.md).
+    """
+    d = env.goal_err.norm(dim=1)
+    if relative:
+        return torch.tanh(env.goal_dist0 / std) - torch.tanh(d / std)
+    return 1.0 - torch.tanh(d / std)
 
 
 def ee_contact_tracking(env, std: float = 0.5) -> torch.Tensor:
@@ -46,3 +57,18 @@ def hook_height(env, min_height: float = 0.15) -> torch.Tensor:
 def action_limits(env) -> torch.Tensor:
     """How far the policy's raw actions leave [-1, 1] (sum of excesses; the env clips them)."""
     return (env.raw_actions.abs() - 1.0).clamp_min(0.0).sum(dim=1)
+
+
+def failure_termination(env) -> torch.Tensor:
+    """1 where this step ends the episode as a failure (base-object collision, or tipover where it
+    terminates), else 0. Weight < 0: the termination penalty.
+
+    Why (cgx's, not a paper term): with terminations and a regularisation group that is negative
+    every step, ending the episode early is a *gain* for the regularisation critic (no more
+    penalties), so without a price on failing, a policy learns to ram the object to end episodes
+    (measured: see reports/tuning.md).
+    """
+    failed = env.contact.clone()
+    if env.kind == "free" and env.spec.terminate_on_tipover:
+        failed |= env.obj_tilt > env.spec.max_tilt_deg
+    return failed.to(torch.float64)
