@@ -75,6 +75,8 @@ profiles:
     learning_rate: 1.0e-4
     save_interval: 50
     eval_episodes: 200
+    torch_threads: 2            # learner and MuJoCo rollout take turns, so both can use both cores
+    sim_threads: 2              # (7-11k samples/s measured, reports/tuning.md)
   smoke:                        # seconds: tests and the demo
     num_envs: 16
     num_steps_per_env: 8
