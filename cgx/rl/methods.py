@@ -58,6 +58,8 @@ MULTI_CRITIC_SETTINGS: dict[str, Any] = {
     "advantage_std_floor": 0.0,
     # Heads that bootstrap at every episode end, not only at time-outs (off: the paper's maths).
     "terminal_bootstrap_groups": [],
+    # Scale of the actor's output layer at init (None: rsl_rl's init; see multi_critic.scale_output_layer).
+    "actor_output_init_gain": None,
 }
 
 MULTI_CRITIC_MIXES = ("normalised", "raw")

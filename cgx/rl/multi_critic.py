@@ -148,6 +148,24 @@ class MultiCriticStorage(RolloutStorage):
 # ---------------------------------------------------------------------------------------------
 
 
+def scale_output_layer(model: nn.Module, out_features: int, gain: float) -> None:
+    """Scale the weights of ``model``'s last ``Linear`` (the one with ``out_features`` outputs) by
+    ``gain`` and zero its bias.
+
+    Why (``algorithm.actor_output_init_gain``, off by default): rsl_rl's default init gives the
+    untrained actor a mean action of about +-0.1 per dimension, the same for every env. For a
+    velocity-commanded base that is a constant 0.1 m/s drift, 1 m per 10 s episode, towards or
+    away from the object depending on the seed (measured: reports/tuning.md). A small gain makes
+    the first policy "stand still, default arm" (action 0) plus the exploration noise.
+    """
+    last = [m for m in model.modules() if isinstance(m, nn.Linear) and m.out_features == out_features]
+    if not last:
+        raise CgxError(f"actor_output_init_gain: no Linear layer with {out_features} outputs in the actor")
+    with torch.no_grad():
+        last[-1].weight.mul_(gain)
+        last[-1].bias.zero_()
+
+
 class MultiCriticPPO(PPO):
     """PPO with one critic head per reward group (or one scalarised critic), scheduled weights.
 
@@ -438,6 +456,9 @@ class MultiCriticPPO(PPO):
         num_heads = len(groups) if alg_cfg.get("multi_critic", True) else 1
 
         actor = actor_class(obs, cfg["obs_groups"], "actor", env.num_actions, **actor_cfg).to(device)
+        gain = alg_cfg.pop("actor_output_init_gain", None)
+        if gain is not None:
+            scale_output_layer(actor, env.num_actions, float(gain))
         if alg_cfg.pop("share_cnn_encoders", None):
             critic_cfg["cnns"] = actor.cnns
         critic = critic_class(obs, cfg["obs_groups"], "critic", num_heads, **critic_cfg).to(device)

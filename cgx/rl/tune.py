@@ -30,6 +30,7 @@ def main() -> None:
     p.add_argument("--fail", type=float, default=0.0)
     p.add_argument("--fail-group", default="task")
     p.add_argument("--friction", default=None)
+    p.add_argument("--vel-min", type=float, default=None, help="lower clip of object_velocity_to_goal")
     a = p.parse_args()
     torch.set_num_threads(2)
     torch.manual_seed(a.seed); np.random.seed(a.seed)
@@ -52,6 +53,8 @@ def main() -> None:
     tc["logger"] = "tensorboard"
     env = make_env("box_push", cfg, a.envs, a.seed, assets_root="assets", sim_threads=2, episode_length_s=a.ep)
     for t in env.spec.rewards:
+        if t.name == "object_velocity_to_goal" and a.vel_min is not None:
+            t.params["min_speed"] = a.vel_min
         if t.name == "object_position_tracking" and a.relative >= 0:
             t.params["relative"] = bool(a.relative)
     if a.fail:

@@ -37,7 +37,7 @@ def _stock_cfg(cfg):
     stock = {k: v for k, v in cfg.items()}
     alg = dict(cfg["algorithm"])
     for k in ("multi_critic", "groups", "group_schedules", "total_updates", "advantage_mix", "advantage_std_floor",
-              "terminal_bootstrap_groups"):
+              "terminal_bootstrap_groups", "actor_output_init_gain"):
         alg.pop(k)
     alg["class_name"] = "rsl_rl.algorithms:PPO"
     stock["algorithm"] = alg
@@ -156,6 +156,20 @@ def test_terminal_bootstrap_groups_bootstrap_only_their_heads_at_terminations():
     cfg["multi_gpu"] = None
     with pytest.raises(CgxError, match="terminal_bootstrap_groups"):
         _build(cfg, env)
+
+
+def test_actor_output_init_gain_centres_the_first_policy():
+    env = make_env(None, 16, seed=0)
+    obs = env.get_observations()
+    means = {}
+    for gain in (None, 0.0):
+        cfg = build_train_cfg("mc", _profile(), {"actor_output_init_gain": gain})
+        cfg["multi_gpu"] = None
+        alg = _build(cfg, env)
+        with torch.inference_mode():
+            means[gain] = alg.actor(obs, stochastic_output=False)
+    assert means[None].abs().max() > 1e-3  # rsl_rl's init: an offset
+    assert means[0.0].abs().max() == 0.0  # gain 0: exactly action 0 for every observation
 
 
 def test_single_critic_scalarises_groups_with_current_weights():

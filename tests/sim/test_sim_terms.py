@@ -28,6 +28,9 @@ def test_object_velocity_to_goal_projects_and_clips():
     vel = torch.stack([T(0.5, 0, 0), T(0, 1.0, 0), T(3.0, 0, 0), T(-0.5, 0.2, 0)])
     out = rewards.object_velocity_to_goal(SimpleNamespace(goal_err=err, obj_vel=vel), max_speed=1.0)
     assert torch.allclose(out, T(0.5, 0.0, 1.0, -0.5))
+    # min_speed=0: pushing away from the goal is not penalised (a tuning option)
+    out = rewards.object_velocity_to_goal(SimpleNamespace(goal_err=err, obj_vel=vel), max_speed=1.0, min_speed=0.0)
+    assert torch.allclose(out, T(0.5, 0.0, 1.0, 0.0))
 
 
 def test_position_and_contact_tracking_kernels():

@@ -11,15 +11,17 @@ from __future__ import annotations
 import torch
 
 
-def object_velocity_to_goal(env, max_speed: float = 1.0) -> torch.Tensor:
-    """Speed of the object (tracked point) along the direction to its goal, clipped to +-max_speed.
+def object_velocity_to_goal(env, max_speed: float = 1.0, min_speed: float | None = None) -> torch.Tensor:
+    """Speed of the object (tracked point) along the direction to its goal, clipped to
+    [min_speed, max_speed] (min_speed defaults to -max_speed).
 
     Clipping stops the term from rewarding flinging the object; negative values penalise pushing it
-    away from the goal.
+    away from the goal (``min_speed=0`` drops that penalty: a tuning option, see reports/tuning.md).
     """
     err = env.goal_err
     dist = err.norm(dim=1).clamp_min(1e-6)
-    return ((env.obj_vel * err).sum(dim=1) / dist).clamp(-max_speed, max_speed)
+    lo = -max_speed if min_speed is None else min_speed
+    return ((env.obj_vel * err).sum(dim=1) / dist).clamp(lo, max_speed)
 
 
 def object_position_tracking(env, std: float = 1.0, relative: bool = False) -> torch.Tensor:
