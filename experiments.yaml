@@ -37,7 +37,7 @@ assets:
   contacts:
     count: 25                   # the paper samples 25 candidates per object
     seed: 0
-    height_band: [0.05, 1.0]    # end-effector reachable heights (m)
+    height_band: [0.15, 1.0]    # reachable heights (m); below 0.15 m the hook-height penalty (-5000) dominates
 
 tasks:
   box_push:

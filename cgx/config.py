@@ -108,7 +108,7 @@ class ContactsConfig:
 
     count: int = 25
     seed: int = 0
-    height_band: Range = (0.05, 1.0)
+    height_band: Range = (0.15, 1.0)  # the hook-height penalty starts below 0.15 m
     antipodal_samples: int = 4000
     friction_coefficient: float = 0.5
     width: Range = (0.01, 0.08)

@@ -326,8 +326,8 @@ class CgxVecEnv(VecEnv):
         nb["collided"] |= contact
         nb["tipped"] |= tipover
         terminated = (contact | tipover) if self.spec.terminate_on_tipover else contact.copy()
-        time_outs_np = terminations.time_out(self).numpy() | bad_np
         terminated &= ~bad_np
+        time_outs_np = terminations.truncated(terminations.time_out(self).numpy(), terminated, bad_np)
         dones_np = terminated | time_outs_np
         dones, time_outs = torch.from_numpy(dones_np), torch.from_numpy(time_outs_np)
 

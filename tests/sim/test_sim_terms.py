@@ -87,7 +87,11 @@ def test_outcome_precedence():
     tip = torch.tensor([True, True, True, True, False, False, False])
     disp = T(0.0, 1.0, 0.0, 1.0, 0.1, 1.0, 0.0)
     got = [OUTCOMES[i] for i in outcomes.classify(final, coll, tip, disp).tolist()]
-    assert got == ["success", "success", "collision", "tipover", "missed_contact", "timeout", "collision"]
+    # collision > tipover > success: a tipped or bumped object inside the goal radius is a failure
+    assert got == ["collision", "tipover", "collision", "tipover", "missed_contact", "timeout", "collision"]
+    near = T(0.1, 0.1)
+    assert [OUTCOMES[i] for i in outcomes.classify(near, torch.tensor([False, False]), torch.tensor([False, False]),
+                                                   T(0.0, 1.0)).tolist()] == ["success", "success"]
 
 
 def test_goals_uniform_in_disk():
@@ -161,3 +165,15 @@ def test_torch_and_numpy_rows_kinematics_agree():
     qa = torch.cat([torch.cos(ang / 2)[:, None], k * torch.sin(ang / 2)[:, None]], 1)  # same rotation as a quaternion
     assert np.allclose(K.rotate_about_rows(k.numpy().T, ang.numpy(), v.numpy().T).T, K.quat_rotate(qa, v).numpy(), atol=1e-12)
     assert torch.allclose(K.rotate_about(k, ang, v), K.quat_rotate(qa, v), atol=1e-12)
+
+
+def test_a_terminal_on_the_last_step_is_not_truncated():
+    import numpy as np
+
+    from cgx.sim.mdp import terminations
+
+    time_out = np.array([True, True, False, False])
+    terminated = np.array([False, True, True, False])
+    failed = np.array([False, False, False, True])
+    # time limit only -> bootstrap; time limit + collision -> terminal; collision -> terminal; NaN -> bootstrap
+    assert terminations.truncated(time_out, terminated, failed).tolist() == [True, False, False, True]

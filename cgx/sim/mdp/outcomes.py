@@ -2,12 +2,14 @@
 
 Precedence (first that applies wins), written once here:
 
-1. ``success``: the object (tracked point) ends the episode within ``success_radius`` (0.2 m) of the
+1. ``collision``: the base touched the object (this ends the episode at once). First because it
+   breaks the task's rule (only the arm may manipulate) whatever else happened.
+2. ``tipover``: the object tilted more than 35 degrees at some point (this ends the episode at
+   once). A failure even when the fallen object lies within the goal radius.
+3. ``success``: the object (tracked point) ends the episode within ``success_radius`` (0.2 m) of the
    goal. Success is judged at the episode's end -- the episode is NOT terminated on entering the
    goal radius, so the policy must also stop the object there. The completion time is the first
    entry into the radius.
-2. ``collision``: the base touched the object (this ends the episode at once).
-3. ``tipover``: the object tilted more than 35 degrees at some point (this ends the episode at once).
 4. ``missed_contact``: the object moved less than 0.2 m from where it started.
 5. ``timeout``: none of the above when the time ran out.
 """
@@ -24,7 +26,7 @@ def classify(final_distance: torch.Tensor, collided: torch.Tensor, tipped: torch
     """(E,) outcome indices into OUTCOMES for E finished episodes."""
     out = torch.full(final_distance.shape, TIMEOUT, dtype=torch.long, device=final_distance.device)
     out = torch.where(displacement < min_displacement, torch.full_like(out, MISSED_CONTACT), out)
+    out = torch.where(final_distance < success_radius, torch.full_like(out, SUCCESS), out)
     out = torch.where(tipped, torch.full_like(out, TIPOVER), out)
     out = torch.where(collided, torch.full_like(out, COLLISION), out)
-    out = torch.where(final_distance < success_radius, torch.full_like(out, SUCCESS), out)
     return out

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 
@@ -18,3 +19,10 @@ def object_tipped(env, max_tilt_deg: float = 35.0) -> torch.Tensor:
 def time_out(env) -> torch.Tensor:
     """Episode length reached (a truncation: the learner bootstraps from it)."""
     return env.episode_length_buf >= env.max_episode_length
+
+
+def truncated(time_out: np.ndarray, terminated: np.ndarray, physics_failed: np.ndarray) -> np.ndarray:
+    """Which ended episodes the learner bootstraps: the time limit, unless the same step was a real
+    terminal (collision, tipover: nothing follows it), and physics failures (the simulator's fault,
+    not a terminal state of the task)."""
+    return (time_out & ~terminated) | physics_failed
