@@ -8,24 +8,13 @@ import os
 from pathlib import Path
 
 import pytest
-import yaml
 from typer.testing import CliRunner
 
 from cgx.cli import app
 from cgx.experiments.store import Store
 from cgx.sim.tasks import OUTCOMES
 
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def write_config(tmp_path: Path, **smoke) -> Path:
-    """experiments.yaml plus a toy_push task whose 2 s episodes end inside a smoke run."""
-    raw = yaml.safe_load((ROOT / "experiments.yaml").read_text())
-    raw["tasks"]["toy_push"] = {"sets": [], "episode_length_s": 2.0, "goal_radius": 1.0}
-    raw["profiles"]["smoke"].update(smoke)
-    path = tmp_path / "exp.yaml"
-    path.write_text(yaml.safe_dump(raw, sort_keys=False))
-    return path
+from experiments_helpers import ROOT, write_config
 
 
 @pytest.fixture

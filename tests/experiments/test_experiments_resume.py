@@ -16,16 +16,7 @@ import yaml
 from cgx.experiments.store import Store
 from cgx.rl.methods import group_weights
 
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def write_config(tmp_path: Path, **smoke) -> Path:
-    raw = yaml.safe_load((ROOT / "experiments.yaml").read_text())
-    raw["tasks"]["toy_push"] = {"sets": [], "episode_length_s": 2.0, "goal_radius": 1.0}
-    raw["profiles"]["smoke"].update(smoke)
-    path = tmp_path / "exp.yaml"
-    path.write_text(yaml.safe_dump(raw, sort_keys=False))
-    return path
+from experiments_helpers import ROOT, write_config
 
 
 def cgx_cmd(cfg: Path, *args: str) -> list[str]:

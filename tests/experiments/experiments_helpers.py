@@ -1,0 +1,19 @@
+"""Shared by the experiment-manager tests (a module, not a conftest: other test folders have theirs)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def write_config(tmp_path: Path, **smoke) -> Path:
+    """experiments.yaml plus a toy_push task whose 2 s episodes end inside a smoke run."""
+    raw = yaml.safe_load((ROOT / "experiments.yaml").read_text())
+    raw["tasks"]["toy_push"] = {"sets": [], "episode_length_s": 2.0, "goal_radius": 1.0}
+    raw["profiles"]["smoke"].update(smoke)
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump(raw, sort_keys=False))
+    return path
