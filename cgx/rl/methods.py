@@ -15,9 +15,7 @@ from typing import Any, Mapping
 
 from cgx.errors import CgxError
 from cgx.rl import schedules
-
-GROUP_NAMES = ("task", "exploration", "regularisation")
-"""The env's reward groups, in column order of ``extras["reward_groups"]``."""
+from cgx.sim.tasks import GROUP_NAMES  # the env's reward groups, in column order (one definition)
 
 ALGORITHM_CLASS = "cgx.rl.multi_critic:MultiCriticPPO"
 

@@ -43,8 +43,8 @@ from cgx.sim import scene as S
 from cgx.sim.kinematics import (ArmFK, arm_site_rows, axis_angle_quat_rows, cross_rows, quat_axes_rows, quat_mul_rows,
                                 quat_rotate, quat_rotate_rows, rotate_about, rotate_about_rows, tilt_deg_rows)
 from cgx.sim.mdp import events, observations, outcomes, terminations
+from cgx.sim.tasks import GROUP_NAMES, OUTCOMES
 
-GROUP_NAMES = ("task", "exploration", "regularisation")
 DEFAULT_GROUP_WEIGHTS = (0.75, 0.1, 0.15)  # the paper's initial weights (cgx.rl schedules them)
 
 
@@ -346,8 +346,6 @@ class CgxVecEnv(VecEnv):
                 sel = self.term_groups == g
                 log[f"Episode_Group/{gname}"] = float(self.ep_sums[finished][:, sel].sum(1).mean())
             oc = extras["episodes"]["outcome"]
-            from cgx.sim.tasks import OUTCOMES
-
             for k, name in enumerate(OUTCOMES):
                 log[f"Episode_Outcome/{name}"] = float((oc == k).float().mean())
         extras["log"] = log
