@@ -189,6 +189,27 @@ def test_single_critic_scalarises_groups_with_current_weights():
     torch.testing.assert_close(env.group_weights, w)
 
 
+def test_single_critic_scalarises_with_the_scheduled_weights_inside_the_window():
+    """ppo+ws mid-window: the scalar reward uses the interpolated weights, not the initial ones."""
+    from cgx.rl.methods import group_weights
+
+    cfg = build_train_cfg("ppo+ws", _profile(updates=30))
+    cfg["multi_gpu"] = None
+    env = make_env(None, 16, seed=0)
+    alg = _build(cfg, env)
+    alg.update_count = 15
+    alg._refresh_weights()
+    w = torch.tensor(group_weights("ppo+ws", 15, 30))
+    assert not torch.allclose(w, torch.tensor([0.75, 0.10, 0.15]))  # really inside the window
+    obs = env.get_observations()
+    groups = torch.randn(16, 3)
+    with torch.inference_mode():
+        alg.act(obs)
+        alg.process_env_step(obs, torch.zeros(16), torch.zeros(16, dtype=torch.long), {"reward_groups": groups})
+    torch.testing.assert_close(alg.storage.rewards[0, :, 0], groups @ w)
+    torch.testing.assert_close(env.group_weights, w)
+
+
 def _runner(method, network="mlp", updates=6, seed=0, log_dir=None, **kw):
     cfg = build_train_cfg(method, _profile(network, updates=updates, **kw))
     torch.manual_seed(seed)
