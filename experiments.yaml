@@ -40,14 +40,27 @@ assets:
     height_band: [0.15, 1.0]    # reachable heights (m); below 0.15 m the hook-height penalty (-5000) dominates
 
 tasks:
+  # Task options beyond the paper's terms (why: reports/tuning.md):
+  #   friction           object friction range at reset (null: the paper's [0.2, 1.5]). MuJoCo uses the
+  #                      larger friction of a contact pair (PhysX/Isaac Lab averages by default), and a
+  #                      box of width w pushed at height h tips before it slides when h > w / (2 mu):
+  #                      with mu up to 1.5 most pushes tip a 0.3 m box.
+  #   position_tracking  absolute (the paper's 1 - tanh(d)) or relative (tanh(d0) - tanh(d): no alive
+  #                      bonus, so ending an episode early is not a loss of "free" task reward)
+  #   failure_penalty    task reward -penalty on the step an episode fails (collision or tipover)
   box_push:
     sets: [boxes]
     episode_length_s: 20.0
     goal_radius: 2.0            # goals uniform in a 2 m disk around the object (paper)
+    friction: [0.2, 0.6]
+    position_tracking: relative
+    failure_penalty: 1.0
   chair_transport:
     sets: [chairs-procedural, chairs-ikea-style]   # paper: 100 procedural + 15 IKEA chairs
     episode_length_s: 20.0
     goal_radius: 2.0
+    position_tracking: relative
+    failure_penalty: 1.0
   dishwasher_open:
     sets: [dishwasher]
     episode_length_s: 10.0
@@ -67,7 +80,7 @@ profiles:
     save_interval: 500
     eval_episodes: 1000
   cpu:                          # a 2-core machine, well under an hour a run
-    num_envs: 256
+    num_envs: 512               # 1024 envs ran ~1.5x more samples/s than 256 (the learner's fixed cost)
     num_steps_per_env: 24
     updates: 600
     network: mlp
@@ -76,7 +89,11 @@ profiles:
     save_interval: 50
     eval_episodes: 200
     torch_threads: 2            # learner and MuJoCo rollout take turns, so both can use both cores
-    sim_threads: 2              # (7-11k samples/s measured, reports/tuning.md)
+    sim_threads: 2              # (7-11k samples/s measured at 256 envs, reports/tuning.md)
+    # Learner settings the paper leaves open (reports/tuning.md, points 2 and 8):
+    init_std: 0.3               # rsl_rl's 1.0 flails the arm over its whole range at 50 Hz
+    actor_output_init_gain: 0.01  # the untrained policy stands still (no seed-dependent drift)
+    terminal_bootstrap_groups: [regularisation]  # multi-critic: a failure does not end the penalties' stream
   smoke:                        # seconds: tests and the demo
     num_envs: 16
     num_steps_per_env: 8

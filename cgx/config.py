@@ -140,11 +140,20 @@ class TaskConfig:
     sets: list[str] = field(default_factory=list)
     episode_length_s: float = 20.0
     goal_radius: float = 2.0
+    friction: Range | None = None
+    """Object friction range [lo, hi] sampled at reset (None: the task file's, the paper's [0.2, 1.5])."""
+    position_tracking: Literal["absolute", "relative"] = "absolute"
+    """``absolute``: 1 - tanh(d / std), positive every step (the paper's term, an alive bonus under
+    terminations); ``relative``: tanh(d0 / std) - tanh(d / std), zero until the object moves."""
+    failure_penalty: float = 0.0
+    """Task-group reward on the step an episode fails (collision, terminating tipover): -penalty."""
 
 
 @dataclass
 class ProfileConfig:
-    """Budgets and sizes. A profile never changes the method's logic, only how big and how long."""
+    """Budgets, sizes and the learner settings the paper leaves open (init, terminal bootstrap).
+
+    A profile never changes a method's defining parts: its groups, critics and weight schedules."""
 
     num_envs: int = 256
     num_steps_per_env: int = 24
@@ -158,6 +167,13 @@ class ProfileConfig:
     eval_episodes: int = 100
     torch_threads: int = 1
     sim_threads: int = 1
+    init_std: float = 1.0
+    """Initial action std of the Gaussian actor (rsl_rl's 1.0; not a paper number)."""
+    actor_output_init_gain: float | None = None
+    """Scale of the actor's output layer at init, bias zeroed (None: rsl_rl's init)."""
+    terminal_bootstrap_groups: list[str] = field(default_factory=list)
+    """Multi-critic heads that bootstrap at every episode end, not only at time-outs. Single-critic
+    methods have no per-group head, so for them this does not apply."""
 
 
 @dataclass
@@ -314,6 +330,14 @@ def _validate(cfg: Config) -> None:
             v = getattr(p, attr)
             _check(v >= 1, f, f"profiles.{name}.{attr}", v, "must be at least 1")
         _check(p.learning_rate > 0, f, f"profiles.{name}.learning_rate", p.learning_rate, "must be positive")
+        _check(p.init_std > 0, f, f"profiles.{name}.init_std", p.init_std, "must be positive")
+        if p.actor_output_init_gain is not None:
+            _check(p.actor_output_init_gain > 0, f, f"profiles.{name}.actor_output_init_gain",
+                   p.actor_output_init_gain, "must be positive (or null: rsl_rl's init)")
+        for i, gname in enumerate(p.terminal_bootstrap_groups):
+            _check(gname in ("task", "exploration", "regularisation"), f,
+                   f"profiles.{name}.terminal_bootstrap_groups[{i}]", gname,
+                   "not a reward group (task, exploration, regularisation)")
     known_sets = {_yaml_key(x.name) for x in dataclasses.fields(AssetSetsConfig)}
     for name, t in cfg.tasks.items():
         for i, s in enumerate(t.sets):
@@ -323,6 +347,10 @@ def _validate(cfg: Config) -> None:
                    f"no such asset set (generated: {', '.join(sorted(known_sets))}; "
                    f"an imported set must exist as {cfg.assets.out}/<set>/manifest.json)")
         _check(t.episode_length_s > 0, f, f"tasks.{name}.episode_length_s", t.episode_length_s, "must be positive")
+        if t.friction is not None:
+            _check(t.friction[0] > 0, f, f"tasks.{name}.friction", list(t.friction), "friction must be positive")
+        _check(t.failure_penalty >= 0, f, f"tasks.{name}.failure_penalty", t.failure_penalty,
+               "must be >= 0 (it is subtracted on a failing step)")
     c = cfg.assets.contacts
     _check(c.count >= 1, f, "assets.contacts.count", c.count, "must be at least 1")
     for sname in ("boxes", "chairs_procedural", "chairs_ikea_style", "dishwasher"):

@@ -1,8 +1,9 @@
 """The five method presets and the rsl_rl train_cfg each one becomes.
 
 Every number that comes from the paper lives here, once (design.md, "Paper numbers"); ``cgx methods``
-prints them. A profile (cgx.config.ProfileConfig) changes budgets and sizes, never the method:
-the weight-schedule window is stored as fractions of the run's own total updates, so the paper's
+prints them. A profile (cgx.config.ProfileConfig) changes budgets, sizes and the learner settings
+the paper leaves open (initial action std, output-layer init, which multi-critic heads bootstrap at
+every episode end), never a method's groups, critics or schedules: the weight-schedule window is stored as fractions of the run's own total updates, so the paper's
 "5k to 10k updates" of its ~15k-update run (fractions 1/3 and 2/3) lands at the same relative place
 in a 600-update CPU run.
 """
@@ -151,7 +152,8 @@ def network_cfgs(profile: Any) -> tuple[dict, dict]:
     else:
         base["class_name"] = "rsl_rl.models:MLPModel"
     actor = dict(base, distribution_cfg={"class_name": "rsl_rl.modules:GaussianDistribution",
-                                         "init_std": INIT_STD, "std_type": "scalar"})
+                                         "init_std": float(getattr(profile, "init_std", INIT_STD)),
+                                         "std_type": "scalar"})
     critic = dict(base)
     return actor, critic
 
@@ -177,6 +179,13 @@ def build_train_cfg(method: str, profile: Any, overrides: Mapping[str, Any] | No
         "total_updates": int(profile.updates),
         **MULTI_CRITIC_SETTINGS,
     }
+    # Profile settings the paper leaves open (cgx.config.ProfileConfig).
+    gain = getattr(profile, "actor_output_init_gain", None)
+    if gain is not None:
+        algorithm["actor_output_init_gain"] = float(gain)
+    if preset.multi_critic:  # a scalar critic has no per-group head to bootstrap
+        algorithm["terminal_bootstrap_groups"] = [g for g in getattr(profile, "terminal_bootstrap_groups", [])
+                                                  if g in preset.groups]
     cfg: dict[str, Any] = {
         "num_steps_per_env": int(profile.num_steps_per_env),
         "max_iterations": int(profile.updates),

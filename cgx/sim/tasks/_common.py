@@ -27,6 +27,33 @@ def load_objects(root: Path, sets: list[str], names: list[str] | None = None):
     return out
 
 
+def apply_task_options(spec, tcfg):
+    """The experiments.yaml task options on top of the task file's spec (``tcfg``: a TaskConfig).
+
+    ``friction`` replaces the object friction range; ``position_tracking: relative`` switches the
+    object position term to its relative form; ``failure_penalty`` > 0 adds the task-group term
+    ``failure_termination`` worth -penalty on the failing step (weight -penalty / dt, as every term
+    is scaled by dt). Why these are options and not the defaults: reports/tuning.md.
+    """
+    from cgx.sim import scene as S
+    from cgx.sim.mdp import rewards as R
+    from cgx.sim.vec_env import RewardTerm
+
+    if tcfg is None:
+        return spec
+    if tcfg.friction is not None:
+        lo, hi = (float(x) for x in tcfg.friction)
+        spec.friction_range = (lo, hi)
+    if tcfg.position_tracking == "relative":
+        for t in spec.rewards:
+            if t.name == "object_position_tracking":
+                t.params = dict(t.params, relative=True)
+    if tcfg.failure_penalty:
+        spec.rewards = [*spec.rewards, RewardTerm("failure_termination", R.failure_termination,
+                                                  -float(tcfg.failure_penalty) / S.CONTROL_DT, "task")]
+    return spec
+
+
 def build_env(task: str, spec_fn: Callable, config: Any, num_envs: int, seed: int, device: str = "cpu", *,
               default_sets: list[str], assets_root: Path | str | None = None, episode_length_s: float | None = None,
               objects: list[str] | None = None, sim_threads: int | None = None, object_variants: list | None = None):
@@ -40,7 +67,7 @@ def build_env(task: str, spec_fn: Callable, config: Any, num_envs: int, seed: in
     from cgx.sim.vec_env import CgxVecEnv
 
     tcfg = config.tasks.get(task) if config is not None else None
-    spec = spec_fn(tcfg)
+    spec = apply_task_options(spec_fn(tcfg), tcfg)
     if object_variants is None:
         sets = list(tcfg.sets) if tcfg is not None and tcfg.sets else default_sets
         root = Path(assets_root if assets_root is not None else config.assets.out)
