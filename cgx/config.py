@@ -147,6 +147,10 @@ class TaskConfig:
     terminations); ``relative``: tanh(d0 / std) - tanh(d / std), zero until the object moves."""
     failure_penalty: float = 0.0
     """Task-group reward on the step an episode fails (collision, terminating tipover): -penalty."""
+    robot_start: Literal["around", "behind"] = "around"
+    """``around``: the robot starts at any bearing from the object; ``behind``: on the object's far
+    side from the goal, within +-``robot_start_deg``, so pushing straight ahead moves it to the goal."""
+    robot_start_deg: float = 45.0
 
 
 @dataclass

@@ -83,7 +83,10 @@ class RobotParams:
     )
     torque_limits: tuple[float, ...] = (120.0, 150.0, 100.0, 40.0, 40.0, 30.0)
     kp_arm: tuple[float, ...] = (400.0, 600.0, 400.0, 100.0, 100.0, 60.0)
-    default_arm: tuple[float, ...] = (0.0, -0.3, 1.9, 0.0, -1.5, 0.0)  # hook ~0.85 m ahead, 0.40 m high
+    # Hook ~0.85 m ahead and 0.20 m high at the nominal base height: a push-ready pose. A box of width w
+    # pushed at height h tips before it slides when h > w / (2 mu); the old pose (hook 0.40 m high)
+    # tipped 12 of 128 boxes in a straight scripted push, this one 1 (reports/tuning.md).
+    default_arm: tuple[float, ...] = (0.0, 0.0, 1.4, 0.0, -0.45, 0.0)
     arm_damping: float = 2.0
     extra: dict = field(default_factory=dict)
 

@@ -77,6 +77,7 @@ class TaskSpec:
     robot_yaw_noise: float = 0.6
     arm_noise: float = 0.1
     random_object_yaw: bool = True
+    robot_behind_deg: float | None = None  # None: robot anywhere around; else within +-this of the goal's far side
     joint_limit_fraction: bool = False  # record the fraction of arm joints near a limit (dishwasher)
     floor_friction: float = 0.1  # contact friction is the max of the pair: keep the floor's below the object's
 
@@ -535,7 +536,10 @@ class CgxVecEnv(VecEnv):
             gxy = as64(goals).reshape(n, 2) if goals is not None else events.goals_in_disk(centre, sp.goal_radius, g)
             self.goal[ids, :2] = gxy
             self.goal[ids, 2] = 0.0
-            bearing = (-math.pi, math.pi)
+            bearing, bearing_centre = (-math.pi, math.pi), None
+            if sp.robot_behind_deg is not None:  # start on the object's far side from the goal
+                half = math.radians(sp.robot_behind_deg)
+                bearing, bearing_centre = (-half, half), torch.atan2(gxy[:, 1], gxy[:, 0]) + math.pi
             clearance = self.obj_radius[ids] + sp.robot_clearance
         else:
             st[:, qp0 + info.obj_qpos[0]] = 0.0
@@ -553,7 +557,8 @@ class CgxVecEnv(VecEnv):
             x, y = bx * rot[:, 0] - by * rot[:, 1], bx * rot[:, 1] + by * rot[:, 0]
             bx, by, byaw = x, y, torch.atan2(torch.sin(byaw + fa), torch.cos(byaw + fa))
         else:
-            bx, by, byaw = events.robot_near_object(n, clearance, g, sp.robot_spread, sp.robot_yaw_noise, bearing)
+            bx, by, byaw = events.robot_near_object(n, clearance, g, sp.robot_spread, sp.robot_yaw_noise, bearing,
+                                                    bearing_centre)
         b = qp0 + info.base_qpos
         st[:, b[0]], st[:, b[1]], st[:, b[2]] = bx, by, byaw
         if arm_q is not None:

@@ -144,7 +144,7 @@ def push_policy(goal_xy):
         a[:, 0] = torch.where(go, 0.35, 0.0)
         a[:, 1] = torch.where(go, (2.0 * lateral).clamp(-1, 1), 0.0).float()
         a[:, 2] = torch.where(go, (2.0 * yerr).clamp(-1, 1), 0.0).float()
-        a[:, 3] = R.height_to_action(0.40)
+        a[:, 3] = R.height_to_action(P.nominal_height)  # the default pose's hook is 0.2 m high there
         a[:, 4:] = arm
         return a
 
@@ -236,6 +236,7 @@ def test_dishwasher_env_records_joint_limit_fraction(make):
     assert env.goal[:, 2].max() < 0.3 and (env.goal_err.norm(dim=1) > 0.5).all()  # goal = handle with the door open
     arm = list(P.default_arm)
     arm[1] = P.joint_ranges[1][0]  # one joint at its limit: 1/6 of the arm near a limit
+    env.reset_with(None, arm_q=torch.tensor([arm] * 2))  # starts there, and is held there
     ended = run(env, hold(arm, P.nominal_height), 10)
     ep = ended[0][1]
     assert "joint_limit_fraction" in ep

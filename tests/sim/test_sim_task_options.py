@@ -1,0 +1,73 @@
+"""The experiments.yaml task options (cgx.sim.tasks._common.apply_task_options) reach the env."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import pytest
+import torch
+
+from cgx.config import ConfigError, default_config_path, from_raw, read_yaml
+from cgx.sim import scene as S
+
+
+def _with(cfg, task, **opts):
+    out = copy.deepcopy(cfg)
+    for k, v in opts.items():
+        setattr(out.tasks[task], k, v)
+    return out
+
+
+def _bearing_off_far_side(env) -> torch.Tensor:
+    """Angle (deg) between the robot's bearing from the object and the goal's far side."""
+    rel = env.base_pos[:, :2] - env.obj_pos[:, :2]
+    far = -(env.goal[:, :2] - env.obj_pos[:, :2])
+    cos = (rel * far).sum(1) / (rel.norm(dim=1) * far.norm(dim=1)).clamp_min(1e-9)
+    return torch.rad2deg(torch.arccos(cos.clamp(-1, 1)))
+
+
+def test_robot_start_behind_puts_the_goal_ahead(sim_assets):
+    from cgx.sim.tasks import make_env
+
+    cfg, root = sim_assets
+    behind = make_env("box_push", _with(cfg, "box_push", robot_start="behind", robot_start_deg=30.0), 64, 0,
+                      assets_root=root)
+    around = make_env("box_push", _with(cfg, "box_push", robot_start="around"), 64, 0, assets_root=root)
+    off_b, off_a = _bearing_off_far_side(behind), _bearing_off_far_side(around)
+    assert float(off_b.max()) <= 30.0 + 1e-6
+    assert float(off_a.max()) > 90.0  # anywhere around: some robots start on the goal's side
+    for e in (behind, around):
+        e.close()
+
+
+def test_friction_relative_tracking_and_failure_penalty(sim_assets):
+    from cgx.sim.tasks import make_env
+
+    cfg, root = sim_assets
+    c = _with(cfg, "box_push", friction=(0.3, 0.4), position_tracking="relative", failure_penalty=2.0)
+    env = make_env("box_push", c, 32, 0, assets_root=root)
+    assert float(env.obj_friction.min()) >= 0.3 and float(env.obj_friction.max()) <= 0.4
+    terms = {t.name: t for t in env.spec.rewards}
+    assert terms["object_position_tracking"].params["relative"] is True
+    fail = terms["failure_termination"]
+    assert fail.group == "task" and math.isclose(fail.weight * S.CONTROL_DT, -2.0)
+    env.close()
+    plain = make_env("box_push", _with(cfg, "box_push", position_tracking="absolute", failure_penalty=0.0), 4, 0,
+                     assets_root=root)
+    names = [t.name for t in plain.spec.rewards]
+    assert "failure_termination" not in names
+    assert not plain.spec.rewards[names.index("object_position_tracking")].params.get("relative", False)
+    plain.close()
+
+
+@pytest.mark.parametrize("key, value, needle", [
+    ("failure_penalty", -1.0, "tasks.box_push.failure_penalty"),
+    ("robot_start", "nearby", "tasks.box_push.robot_start"),
+    ("friction", [0.6, 0.2], "tasks.box_push.friction"),
+])
+def test_bad_task_options_name_the_key(key, value, needle):
+    raw = read_yaml(default_config_path())
+    raw["tasks"]["box_push"][key] = value
+    with pytest.raises(ConfigError, match=needle.replace(".", r"\.")):
+        from_raw(raw, "experiments.yaml")
