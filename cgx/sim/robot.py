@@ -87,6 +87,11 @@ class RobotParams:
     # pushed at height h tips before it slides when h > w / (2 mu); the old pose (hook 0.40 m high)
     # tipped 12 of 128 boxes in a straight scripted push, this one 1 (reports/tuning.md).
     default_arm: tuple[float, ...] = (0.0, 0.0, 1.4, 0.0, -0.45, 0.0)
+    # Arm action scale: a = +-1 is default +- this many rad (capped at the joint limits), as Isaac Lab's
+    # joint-position actions scale around the default pose. None: a = +-1 are the joint limits. Why:
+    # mapped to the full range, an action std of 0.3 swung the shoulder by ~0.8 rad from one 50 Hz step
+    # to the next and the flailing arm knocked boxes over (reports/tuning.md).
+    arm_action_scale: float | None = 1.0
     arm_damping: float = 2.0
     extra: dict = field(default_factory=dict)
 
@@ -235,9 +240,12 @@ def scale_constants(p: RobotParams = DEFAULT_PARAMS):
     q0 = torch.tensor(p.default_arm, dtype=torch.float64)
     lo, hi = p.height_range
     h0 = p.nominal_height
+    arm_up, arm_down = rng[:, 1] - q0, q0 - rng[:, 0]
+    if p.arm_action_scale is not None:
+        arm_up, arm_down = arm_up.clamp(max=p.arm_action_scale), arm_down.clamp(max=p.arm_action_scale)
     off = torch.cat([torch.tensor([0.0, 0.0, 0.0, h0], dtype=torch.float64), q0])
-    up = torch.cat([torch.tensor([p.vx_max, p.vy_max, p.wz_max, hi - h0], dtype=torch.float64), rng[:, 1] - q0])
-    down = torch.cat([torch.tensor([p.vx_max, p.vy_max, p.wz_max, h0 - lo], dtype=torch.float64), q0 - rng[:, 0]])
+    up = torch.cat([torch.tensor([p.vx_max, p.vy_max, p.wz_max, hi - h0], dtype=torch.float64), arm_up])
+    down = torch.cat([torch.tensor([p.vx_max, p.vy_max, p.wz_max, h0 - lo], dtype=torch.float64), arm_down])
     return off, up, down
 
 
@@ -246,7 +254,8 @@ def scale_actions(actions, yaw, p: RobotParams = DEFAULT_PARAMS, consts=None, cs
 
     Base (vx, vy, wz) scale linearly by the command ranges; (vx, vy) is rotated from the body frame to
     the world frame by the base yaw. The height and the arm targets map piecewise-linearly so that
-    a = 0 is the nominal height / default arm pose and a = +-1 are the limits (zero action = stand).
+    a = 0 is the nominal height / default arm pose and a = +-1 are the height limits and default +-
+    ``arm_action_scale`` rad, capped at the joint limits (zero action = stand).
     """
     import torch
 
@@ -279,9 +288,9 @@ def height_to_action(h: float, p: RobotParams = DEFAULT_PARAMS) -> float:
 def arm_to_action(q, p: RobotParams = DEFAULT_PARAMS) -> np.ndarray:
     """Inverse of the arm target scaling (scripted controllers, tests)."""
     q = np.asarray(q, dtype=float)
-    rng = np.asarray(p.joint_ranges)
+    _, up, down = (c.numpy() for c in scale_constants(p))
     q0 = np.asarray(p.default_arm)
-    return np.where(q >= q0, (q - q0) / (rng[:, 1] - q0), (q - q0) / (q0 - rng[:, 0]))
+    return np.where(q >= q0, (q - q0) / up[4:], (q - q0) / down[4:])
 
 
 __all__ = [

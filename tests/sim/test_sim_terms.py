@@ -117,6 +117,7 @@ def test_robot_near_object_clearance_and_heading():
 
 def test_scale_actions_zero_is_stand_and_ones_are_limits():
     p = R.DEFAULT_PARAMS
+    assert p.arm_action_scale == 1.0
     zero = R.scale_actions(torch.zeros(1, 10), torch.zeros(1), p)[0]
     assert zero[3].item() == pytest.approx(p.nominal_height)
     assert torch.allclose(zero[4:], torch.tensor(p.default_arm, dtype=torch.float64))
@@ -124,8 +125,16 @@ def test_scale_actions_zero_is_stand_and_ones_are_limits():
     lo = R.scale_actions(-torch.ones(1, 10), torch.zeros(1), p)[0]
     assert hi[:3].tolist() == pytest.approx([p.vx_max, p.vy_max, p.wz_max])
     assert hi[3].item() == pytest.approx(p.height_range[1]) and lo[3].item() == pytest.approx(p.height_range[0])
+    # arm: default +- 1 rad, capped at the joint limits (hand-computed from the default pose and ranges)
+    q0 = torch.tensor(p.default_arm, dtype=torch.float64)
     rng = torch.tensor(p.joint_ranges, dtype=torch.float64)
-    assert torch.allclose(hi[4:], rng[:, 1]) and torch.allclose(lo[4:], rng[:, 0])
+    assert torch.allclose(hi[4:], torch.tensor([1.0, 1.0, 2.4, 1.0, 0.55, 1.0], dtype=torch.float64))
+    assert torch.allclose(lo[4:], torch.tensor([-1.0, -1.0, 0.4, -1.0, -1.45, -1.0], dtype=torch.float64))
+    assert (hi[4:] <= rng[:, 1]).all() and (lo[4:] >= rng[:, 0]).all() and torch.allclose(hi[4:] - q0, q0 - lo[4:])
+    # without a scale, a = +-1 are the joint limits
+    full = R.RobotParams(arm_action_scale=None)
+    assert torch.allclose(R.scale_actions(torch.ones(1, 10), torch.zeros(1), full)[0, 4:], rng[:, 1])
+    assert torch.allclose(R.scale_actions(-torch.ones(1, 10), torch.zeros(1), full)[0, 4:], rng[:, 0])
     # body-frame command rotated by yaw: forward at yaw = 90 deg drives world +y
     fwd = R.scale_actions(torch.tensor([[1.0] + [0.0] * 9]), torch.tensor([math.pi / 2]), p)[0]
     assert fwd[0].item() == pytest.approx(0.0, abs=1e-6) and fwd[1].item() == pytest.approx(p.vx_max)
