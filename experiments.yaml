@@ -48,12 +48,13 @@ tasks:
   #   position_tracking  absolute (the paper's 1 - tanh(d)) or relative (tanh(d0) - tanh(d): no alive
   #                      bonus, so ending an episode early is not a loss of "free" task reward)
   #   failure_penalty    task reward -penalty on the step an episode fails (collision or tipover)
+  #   robot_start        around (any bearing from the object) or behind (within +-robot_start_deg of
+  #                      the object's far side from the goal: pushing straight ahead is progress)
   box_push:
     sets: [boxes]
     episode_length_s: 20.0
     goal_radius: 2.0            # goals uniform in a 2 m disk around the object (paper)
     friction: [0.2, 0.6]
-    position_tracking: relative
     failure_penalty: 1.0
   chair_transport:
     sets: [chairs-procedural, chairs-ikea-style]   # paper: 100 procedural + 15 IKEA chairs
@@ -93,7 +94,7 @@ profiles:
     # Learner settings the paper leaves open (reports/tuning.md, points 2 and 8):
     init_std: 0.3               # rsl_rl's 1.0 flails the arm over its whole range at 50 Hz
     actor_output_init_gain: 0.01  # the untrained policy stands still (no seed-dependent drift)
-    terminal_bootstrap_groups: [regularisation]  # multi-critic: a failure does not end the penalties' stream
+    terminal_bootstrap_groups: [task, regularisation]  # multi-critic: a failure costs failure_penalty, not the rest of each stream
   smoke:                        # seconds: tests and the demo
     num_envs: 16
     num_steps_per_env: 8
@@ -164,3 +165,9 @@ ablations:
     method: mc+ws
     description: mix the heads' raw advantages (no per-head normalisation; equals single-critic GAE on the weighted reward)
     set: {method.algorithm.advantage_mix: raw}
+  exploration-first:
+    method: mc+ws
+    description: "diagnostic, not the paper's method: exploration leads (0.75) and hands over to the task (0.1 -> 0.75) in the window"
+    set:
+      method.algorithm.group_schedules.task: {kind: linear, from: 0.1, to: 0.75, start: 0.3333333333333333, end: 0.6666666666666666, unit: fraction}
+      method.algorithm.group_schedules.exploration: {kind: linear, from: 0.75, to: 0.01, start: 0.3333333333333333, end: 0.6666666666666666, unit: fraction}
