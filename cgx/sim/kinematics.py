@@ -124,36 +124,81 @@ class ArmFK:
 # ---------------------------------------------------------------------------------------------
 
 
+_YZX, _ZXY = [1, 2, 0], [2, 0, 1]
+
+
 def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    """a x b for (3, ...) arrays (broadcast over the trailing dims): row i = a_j b_k - a_k b_j,
+    all three rows in one multiply-multiply-subtract on cyclically permuted copies."""
+    return a[_YZX] * b[_ZXY] - a[_ZXY] * b[_YZX]
+
+
+def norm_rows(v: np.ndarray) -> np.ndarray:
+    """Euclidean norm of each column of (k, N) rows.
+
+    The same values as ``torch.linalg.vector_norm(v.T, dim=1)`` (what ``Tensor.norm(dim=1)``
+    runs), which accumulates the squares with fused multiply-adds in order: numpy's ``vecdot``
+    does the same (tests check both agree), a plain sum of squares rounds differently."""
+    if _vecdot is None:  # numpy < 2
+        return torch.from_numpy(np.ascontiguousarray(v.T)).norm(dim=1).numpy()
+    return np.sqrt(_vecdot(v, v, axis=0))
+
+
+_vecdot = getattr(np, "vecdot", None)
 
 
 def quat_rotate_rows(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate v (3, N) by unit quaternions q (4, N) (w, x, y, z)."""
+    """Rotate v (3, N) by unit quaternions q (4, N) (w, x, y, z).
+
+    Broadcasts: q (4, 1, N) rotates k vectors per env at once, v (3, k, N) (same values as k calls)."""
     u = q[1:]
     t = 2.0 * cross_rows(u, v)
     return v + q[0] * t + cross_rows(u, t)
 
 
-def tilt_deg_rows(q: np.ndarray) -> np.ndarray:
-    """Angle (deg) between the body z axis and world z, from quaternions (4, N)."""
-    n = (q * q).sum(axis=0)
-    zz = 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2]) / np.maximum(n, 1e-12)
-    return np.degrees(np.arccos(np.clip(zz, -1.0, 1.0)))
+def tilt_deg_rows(q: np.ndarray, qq: np.ndarray | None = None) -> np.ndarray:
+    """Angle (deg) between the body z axis and world z, from quaternions (4, N) (``qq``: q * q if known)."""
+    qq = q * q if qq is None else qq
+    n = qq.sum(axis=0)
+    zz = 1.0 - 2.0 * (qq[1] + qq[2]) / np.maximum(n, 1e-12)
+    return np.degrees(np.arccos(np.minimum(np.maximum(zz, -1.0), 1.0)))
 
 
-def quat_axes_rows(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Body x and y axes in world (each (3, N)) from quaternions (4, N)."""
+def quat_axes_rows(q: np.ndarray, c0: np.ndarray | None = None, c1: np.ndarray | None = None,
+                   qq: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Body x and y axes in world (each (3, N)) from quaternions (4, N); into ``c0``/``c1`` if given
+    (``qq``: q * q if known)."""
     w, x, y, z = q
-    c0 = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)])
-    c1 = np.stack([2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x)])
+    c0 = np.empty((3,) + w.shape) if c0 is None else c0
+    c1 = np.empty((3,) + w.shape) if c1 is None else c1
+    if qq is None:
+        xx, yy, zz = x * x, y * y, z * z
+    else:
+        xx, yy, zz = qq[1], qq[2], qq[3]
+    xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
+    c0[0] = 1 - 2 * (yy + zz)
+    c0[1] = 2 * (xy + wz)
+    c0[2] = 2 * (xz - wy)
+    c1[0] = 2 * (xy - wz)
+    c1[1] = 1 - 2 * (xx + zz)
+    c1[2] = 2 * (yz + wx)
     return c0, c1
 
 
 def rotate_about_rows(k: np.ndarray, angle: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rodrigues: rotate v (3, N) about unit axes k (3, N) by angles (N,)."""
-    c, s = np.cos(angle), np.sin(angle)
-    return v * c + cross_rows(k, v) * s + k * ((k * v).sum(axis=0) * (1 - c))
+    return rotate_about_parts_rows(k, np.cos(angle), np.sin(angle), v, *rodrigues_parts_rows(k, v))
+
+
+def rodrigues_parts_rows(k: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(k x v, k . v): the angle-free parts of rotating v about k (precompute them for fixed k, v)."""
+    return cross_rows(k, v), (k * v).sum(axis=0)
+
+
+def rotate_about_parts_rows(k: np.ndarray, c: np.ndarray, s: np.ndarray, v: np.ndarray, kxv: np.ndarray,
+                            kv: np.ndarray) -> np.ndarray:
+    """:func:`rotate_about_rows` from cos/sin of the angle and :func:`rodrigues_parts_rows` (same values)."""
+    return v * c + kxv * s + k * (kv * (1 - c))
 
 
 def quat_mul_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -163,6 +208,22 @@ def quat_mul_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw])
 
 
+_QM_PERM = [[0, 1, 2, 3], [1, 0, 3, 2], [2, 3, 0, 1], [3, 2, 1, 0]]
+_QM_SIGN = np.array([[1.0, 1.0, 1.0, 1.0], [-1.0, 1.0, -1.0, 1.0], [-1.0, 1.0, 1.0, -1.0], [-1.0, -1.0, 1.0, 1.0]])
+
+
+def quat_mul_terms(b: np.ndarray) -> np.ndarray:
+    """(4, 4, N) ``t`` with a * b = ((a0 t[0] + a1 t[1]) + a2 t[2]) + a3 t[3] for quaternion rows a:
+    precompute it for a fixed right factor b (4, N). Each output is the same sum, in the same
+    order, of the same products as :func:`quat_mul_rows` (a minus is a plus of a negated product)."""
+    return np.stack([_QM_SIGN[k][:, None] * b[_QM_PERM[k]] for k in range(4)])
+
+
+def quat_mul_const_rows(a0: np.ndarray, a123: np.ndarray, terms: np.ndarray) -> np.ndarray:
+    """a * b for a = [a0; a123] (a0 (N,), a123 (3, N)) and ``terms = quat_mul_terms(b)``."""
+    return ((a0 * terms[0] + a123[0] * terms[1]) + a123[1] * terms[2]) + a123[2] * terms[3]
+
+
 def axis_angle_quat_rows(k: np.ndarray, angle: np.ndarray) -> np.ndarray:
     h = angle / 2
     return np.concatenate([np.cos(h)[None], k * np.sin(h)])
@@ -170,24 +231,47 @@ def axis_angle_quat_rows(k: np.ndarray, angle: np.ndarray) -> np.ndarray:
 
 def arm_site_rows(fk: ArmFK, base: np.ndarray, yaw: np.ndarray, q: np.ndarray) -> np.ndarray:
     """:meth:`ArmFK.site_position` in numpy rows: base (3, N) x/y/z, yaw (N,), q (6, N) -> (3, N)."""
-    c, s = np.cos(q), np.sin(q)
-    a = q[1]
-    b = q[1] + q[2]
-    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+    return arm_site_yaw_rows(fk, base, yaw, q)[0]
+
+
+_FLIP = np.array([[-1.0], [1.0]])  # (2, 1): [-a; b] from [a; b] rows, exactly
+
+
+def arm_site_yaw_rows(fk: ArmFK, base: np.ndarray, yaw: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(site (3, N), cos yaw, sin yaw): :func:`arm_site_rows` and the base yaw's cos/sin, which the
+    caller needs too.
+
+    Why it looks unlike ArmFK.site_position: at N = 256 a numpy op costs about the same for 256 or
+    512 numbers, so the chain runs on (2, N) pairs of rows -- each planar rotation's two outputs in
+    one op -- and all its angles go through one np.cos and one np.sin call. Every output element is
+    the same expression as in site_position (products and sums in the same order; sign flips are
+    exact), so the values are identical, not merely close.
+    """
+    n = yaw.shape[0]
+    ang = np.empty((7, n))
+    ang[0:3] = q[3:]  # joints 4, 5, 6
+    ang[3] = q[1]  # a: shoulder pitch
+    np.add(q[1], q[2], out=ang[4])  # b: shoulder + elbow pitch
+    np.add(yaw, q[0], out=ang[5])  # psi: base yaw + shoulder yaw
+    ang[6] = yaw
+    cs = np.empty((2, 7, n))  # cs[:, j] = [cos; sin] of angle j
+    np.cos(ang, out=cs[0])
+    np.sin(ang, out=cs[1])
+    sc = cs[::-1]  # [sin; cos]
     vx = fk.l5 + fk.sx
-    vy = -fk.sz * s[5]
-    vz = fk.sz * c[5]
-    ux = c[4] * vx + s[4] * vz
-    uz = -s[4] * vx + c[4] * vz
-    wx = ux + fk.lf
-    wy = c[3] * vy - s[3] * uz
-    wz = s[3] * vy + c[3] * uz
-    px = cb * wx + sb * wz + fk.l1 * ca
-    pz = -sb * wx + cb * wz - fk.l1 * sa
-    cy, sy = np.cos(yaw), np.sin(yaw)
-    psi = yaw + q[0]
-    cp, sp = np.cos(psi), np.sin(psi)
+    # v = (vx, vy, vz) = (l5 + sx, -sz s6, sz c6); [vz; vy]:
+    vzy = cs[:, 2] * np.array([[fk.sz], [-fk.sz]])
+    vz, vy = vzy[0], vzy[1]
+    # u = Ry(q5) v: [ux; uz] = [c5 vx + s5 vz; -s5 vx + c5 vz]
+    u = cs[:, 1] * np.array([[vx], [-vx]]) + sc[:, 1] * vz
+    wx = u[0] + fk.lf
+    # w = Rx(q4) u: [wy; wz] = [c4 vy - s4 uz; s4 vy + c4 uz]
+    w = cs[:, 0] * vy + (sc[:, 0] * _FLIP) * u[1]
+    # planar (shoulder-yaw frame): [px; pz] = [cb wx + sb wz + l1 ca; -sb wx + cb wz - l1 sa]
+    p = ((cs[:, 4] * -_FLIP) * wx + sc[:, 4] * w[1]) + cs[:, 3] * np.array([[fk.l1], [-fk.l1]])
     m = fk.mount
-    return np.stack([base[0] + cy * m[0] - sy * m[1] + cp * px - sp * wy,
-                     base[1] + sy * m[0] + cy * m[1] + sp * px + cp * wy,
-                     base[2] + (m[2] + fk.sh) + pz])
+    out = np.empty((3, n))
+    # [x; y] = base + [cy; sy] m0 + [-sy; cy] m1 + [cp; sp] px + [-sp; cp] wy
+    out[0:2] = (((base[0:2] + cs[:, 6] * m[0]) + (sc[:, 6] * _FLIP) * m[1]) + cs[:, 5] * p[0]) + (sc[:, 5] * _FLIP) * w[0]
+    out[2] = base[2] + (m[2] + fk.sh) + p[1]
+    return out, cs[0, 6], cs[1, 6]

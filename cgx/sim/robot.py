@@ -299,10 +299,12 @@ __all__ = [
 ]
 
 
-def scale_actions_np(actions: np.ndarray, cos_yaw: np.ndarray, sin_yaw: np.ndarray, consts) -> np.ndarray:
-    """:func:`scale_actions` in numpy (the env's hot path; ``consts`` from :func:`scale_constants`)."""
-    off, up, down = (c.numpy() if hasattr(c, "numpy") else c for c in consts)
-    a = np.clip(actions, -1.0, 1.0)
+def scale_actions_np(actions: np.ndarray, cos_yaw: np.ndarray, sin_yaw: np.ndarray, consts, clip: bool = True) -> np.ndarray:
+    """:func:`scale_actions` in numpy (the env's hot path; ``consts`` from :func:`scale_constants`).
+
+    ``clip=False``: the caller has clipped ``actions`` to [-1, 1] already."""
+    off, up, down = consts if isinstance(consts[0], np.ndarray) else (np.asarray(c) for c in consts)
+    a = np.minimum(np.maximum(actions, -1.0), 1.0) if clip else actions  # = np.clip, without its wrapper
     ctrl = off + a * np.where(a >= 0, up, down)
     vx, vy = ctrl[:, 0].copy(), ctrl[:, 1].copy()
     ctrl[:, 0] = cos_yaw * vx - sin_yaw * vy

@@ -40,9 +40,10 @@ from tensordict import TensorDict
 
 from cgx.sim import robot as R
 from cgx.sim import scene as S
-from cgx.sim.kinematics import (ArmFK, arm_site_rows, axis_angle_quat_rows, cross_rows, quat_axes_rows, quat_mul_rows,
-                                quat_rotate, quat_rotate_rows, rotate_about, rotate_about_rows, tilt_deg_rows)
-from cgx.sim.mdp import events, observations, outcomes, terminations
+from cgx.sim.kinematics import (ArmFK, arm_site_yaw_rows, cross_rows, norm_rows, quat_axes_rows, quat_mul_const_rows,
+                                quat_mul_terms, quat_rotate, quat_rotate_rows, rodrigues_parts_rows, rotate_about,
+                                rotate_about_parts_rows, tilt_deg_rows)
+from cgx.sim.mdp import events, observations, outcomes, rewards_fused, terminations
 from cgx.sim.tasks import GROUP_NAMES, OUTCOMES
 
 DEFAULT_GROUP_WEIGHTS = (0.75, 0.1, 0.15)  # the paper's initial weights (cgx.rl schedules them)
@@ -185,6 +186,8 @@ class CgxVecEnv(VecEnv):
         self._zeros = torch.zeros(N, dtype=torch.float64)
         self._gravity_col = np.array([[0.0], [0.0], [-1.0]])
         self._arm_q_default_col = np.asarray(params.default_arm, dtype=float)[:, None]
+        self._arm_q_default_np = self.arm_q_default.numpy()
+        self._arm_lo_np, self._arm_hi_np = self.arm_range[:, 0].numpy(), self.arm_range[:, 1].numpy()
         self._obs_buf = np.zeros((53, N))
         self._init_model_constants(base_models)
         if self.kind == "door":
@@ -202,7 +205,7 @@ class CgxVecEnv(VecEnv):
         self.goal_dist0 = torch.zeros(N, **f64)  # object-goal distance at reset (relative position reward)
         self.obj_mass = torch.zeros(N, **f64)
         self.obj_friction = torch.zeros(N, **f64)
-        self.contact = torch.zeros(N, dtype=torch.bool)
+        self._contact_np = np.zeros(N, dtype=bool)  # base-object contact this step (``contact``)
         self.max_tilt = torch.zeros(N, **f64)
         self.collided = torch.zeros(N, dtype=torch.bool)
         self.tipped = torch.zeros(N, dtype=torch.bool)
@@ -212,11 +215,29 @@ class CgxVecEnv(VecEnv):
         self.term_groups = torch.tensor([GROUP_NAMES.index(t.group) for t in spec.rewards])
         self.term_weights = torch.tensor([t.weight for t in spec.rewards], **f64)
         self.ep_sums = torch.zeros(N, len(spec.rewards), **f64)
-        self._term_onehot = torch.nn.functional.one_hot(self.term_groups, 3).to(torch.float64)
         self._term_scale = self.term_weights * self.dt
+        # numpy views of the torch buffers the hot path writes (the env never rebinds these tensors;
+        # episode_length_buf is not among them: rsl_rl's runner may replace it)
         self._np = {"raw": self.raw_actions.numpy(), "act": self.actions.numpy(), "prev": self.prev_actions.numpy(),
                     "max_tilt": self.max_tilt.numpy(), "first_entry": self.first_entry.numpy(),
-                    "collided": self.collided.numpy(), "tipped": self.tipped.numpy()}
+                    "collided": self.collided.numpy(), "tipped": self.tipped.numpy(), "goal": self.goal.numpy(),
+                    "target_idx": self.target_idx.numpy(), "target_local": self.target_local.numpy(),
+                    "target_on_door": self.target_on_door.numpy(), "obj_start": self.obj_start.numpy(),
+                    "goal_dist0": self.goal_dist0.numpy(), "obj_mass": self.obj_mass.numpy(),
+                    "obj_friction": self.obj_friction.numpy(), "ep_sums": self.ep_sums.numpy(),
+                    "limit_frac_sum": self.limit_frac_sum.numpy(), "default_states": self.default_states.numpy(),
+                    "points": self.points.numpy(), "npoints": self.npoints.numpy(),
+                    "point_on_door": self.point_on_door.numpy(), "obj_radius": self.obj_radius.numpy()}
+        self._group_masks = [self.term_groups == g for g in range(len(GROUP_NAMES))]
+        margin = 0.1 * (self.arm_range[:, 1] - self.arm_range[:, 0])  # joint_limit_fraction's bounds, as rows
+        self._near_lo = (self.arm_range[:, 0] + margin).numpy()[:, None]
+        self._near_hi = (self.arm_range[:, 1] - margin).numpy()[:, None]
+        self._group_members = [np.flatnonzero(self.term_groups.numpy() == g).tolist() for g in range(len(GROUP_NAMES))]
+        self._term_scale_col = self._term_scale.numpy()[:, None]
+        self._rewards = rewards_fused.RewardEvaluator()
+        self._world = np.zeros((3, 8, N))  # the 8 world-frame vectors of the observation (see _compute_obs)
+        self._cache: dict[str, Any] = {}
+        self._rows: dict[str, np.ndarray] = {}
         self.group_weights = torch.tensor(DEFAULT_GROUP_WEIGHTS, dtype=torch.float32)
         self.physics_resets_total = 0
         self.reset_with(torch.arange(N))
@@ -234,6 +255,7 @@ class CgxVecEnv(VecEnv):
         self.obj_body_mass0 = [m.body_mass[info.object_bodies].copy() for m in self.models]
         self.obj_body_inertia0 = [m.body_inertia[info.object_bodies].copy() for m in self.models]
         self.mass_bodies = info.object_bodies if self.kind == "free" else np.array([info.door_body])
+        self.obj_mass_sum0 = [max(float(m0.sum()), 1e-9) for m0 in self.obj_body_mass0]
 
     def _init_door(self, base_models: list[mujoco.MjModel]) -> None:
         """Per-env door geometry at q = 0: hinge anchor/axis, door frame, handle, open-handle goal."""
@@ -267,6 +289,15 @@ class CgxVecEnv(VecEnv):
         rows = lambda x: np.ascontiguousarray(x.numpy().T)  # noqa: E731
         self._door_np = {"axis": rows(self.door_axis), "anchor": rows(self.door_anchor), "handle0": rows(hw),
                          "pos0": rows(self.door_pos0), "quat0": rows(self.door_quat0)}
+        # What _update_derived needs per step, precomputed: the two points that swing with the door,
+        # relative to the hinge anchor in their q = 0 pose ([:, 0] the handle, fixed; [:, 1] the
+        # contact target, set at each reset), their angle-free Rodrigues parts, and the door frame's
+        # q = 0 orientation as the right factor of a quaternion product.
+        self._door_lever = np.zeros((3, 2, N))
+        self._door_lever[:, 0] = self._door_np["handle0"] - self._door_np["anchor"]
+        self._door_axis2 = self._door_np["axis"][:, None]  # (3, 1, N): broadcasts over the two points
+        self._door_kxv, self._door_kv = rodrigues_parts_rows(self._door_axis2, self._door_lever)
+        self._door_quat0_terms = quat_mul_terms(self._door_np["quat0"])
         self.door_len = (hw - self.door_anchor).norm(dim=1)
 
     def _door_point(self, x0: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
@@ -285,81 +316,96 @@ class CgxVecEnv(VecEnv):
         nb = self._np
         nb["raw"][:] = actions.detach().cpu().numpy()
         nb["prev"][:] = nb["act"]
-        np.clip(nb["raw"], -1.0, 1.0, out=nb["act"])
+        np.minimum(np.maximum(nb["raw"], -1.0, out=nb["act"]), 1.0, out=nb["act"])  # = np.clip, without its wrapper
         c, s = self._yaw_cs_np
-        self.ctrl[:] = R.scale_actions_np(nb["act"], c, s, self._scale_consts_np)[:, None, :]
+        self.ctrl[:] = R.scale_actions_np(nb["act"], c, s, self._scale_consts_np, clip=False)[:, None, :]
         t0 = self.state[:, 0].copy()
         self._physics()
         self.state[:] = self.state_out[:, -1]
         contact = self.sens_out[:, :, self.info.contact_adr].max(axis=1) > 0.5
-        bad_np = self._diverged(t0)
+        st = np.ascontiguousarray(self.state.T)  # (nstate, N): every state component one contiguous row
+        bad_np = self._diverged(t0, st)
         any_bad = bool(bad_np.any())
         if any_bad:
-            self.state[bad_np] = self.default_states.numpy()[bad_np]
+            self.state[bad_np] = nb["default_states"][bad_np]
             contact[bad_np] = False
-        bad = torch.from_numpy(bad_np)
-        self.contact = torch.from_numpy(contact)
-        self.episode_length_buf += 1
-        self._update_derived()
+            st = np.ascontiguousarray(self.state.T)
+        self._contact_np = contact
+        ep_len = self.episode_length_buf.numpy()
+        ep_len += 1
+        self._update_derived(st)
 
-        # rewards: term x weight x dt, summed per group
-        terms = torch.stack([t.func(self, **t.params) for t in self.spec.rewards], dim=1)
+        # rewards: term x weight x dt, summed per group in term order (what torch's (N, T) @ one-hot
+        # (T, 3) gave: tests/sim check it), all as (T, N) rows; the terms by their fused kernels
+        terms = self._rewards.rows(self, self.spec.rewards)
         if any_bad:
-            terms[bad] = 0.0
-        scaled = terms * self._term_scale
-        self.ep_sums += scaled
-        groups = scaled @ self._term_onehot  # (N, T) @ (T, 3)
+            terms[:, bad_np] = 0.0
+        scaled = terms * self._term_scale_col
+        nb["ep_sums"] += scaled.T
+        groups = np.zeros((len(GROUP_NAMES), self.num_envs))
+        for g, members in enumerate(self._group_members):
+            for k in members:
+                groups[g] += scaled[k]
+        groups32 = torch.from_numpy(np.ascontiguousarray(groups.T, dtype=np.float32))  # (N, 3), as groups.float()
 
         # episode statistics and terminations (numpy views of the torch buffers)
-        tilt = self.obj_tilt.numpy()
+        r = self._rows
+        tilt = r["tilt"]
         np.maximum(nb["max_tilt"], tilt, out=nb["max_tilt"])
-        err = self._rows["err"]
+        err = r["err"]
         inside = (err * err).sum(axis=0) < self.spec.success_radius ** 2
         fe = nb["first_entry"]
         newly = inside & np.isnan(fe)
         if newly.any():
-            fe[newly] = self.episode_length_buf.numpy()[newly] * self.dt
-        if self.spec.joint_limit_fraction:
-            self.limit_frac_sum += self.joint_limit_fraction()
-        # the termination terms (torch, cgx.sim.mdp.terminations), combined in numpy views
-        contact = terminations.base_object_contact(self).numpy()
-        tipover = terminations.object_tipped(self, self.spec.max_tilt_deg).numpy() if self.kind == "free" else np.zeros_like(contact)
+            fe[newly] = ep_len[newly] * self.dt
+        if self.spec.joint_limit_fraction:  # joint_limit_fraction() on the rows
+            q = r["q"]
+            near = (q < self._near_lo) | (q > self._near_hi)
+            nb["limit_frac_sum"] += near.sum(axis=0) / 6.0
+        # the termination terms of cgx.sim.mdp.terminations (base_object_contact, object_tipped,
+        # time_out), evaluated on the numpy rows
+        tipover = tilt > self.spec.max_tilt_deg if self.kind == "free" else np.zeros_like(contact)
         nb["collided"] |= contact
         nb["tipped"] |= tipover
         terminated = (contact | tipover) if self.spec.terminate_on_tipover else contact.copy()
         terminated &= ~bad_np
-        time_outs_np = terminations.truncated(terminations.time_out(self).numpy(), terminated, bad_np)
+        time_outs_np = terminations.truncated(ep_len >= self.max_episode_length, terminated, bad_np)
         dones_np = terminated | time_outs_np
-        dones, time_outs = torch.from_numpy(dones_np), torch.from_numpy(time_outs_np)
+        time_outs = torch.from_numpy(time_outs_np)
 
-        extras: dict[str, Any] = {"reward_groups": groups.float(), "time_outs": time_outs}
+        extras: dict[str, Any] = {"reward_groups": groups32, "time_outs": time_outs}
         nbad = int(bad_np.sum()) if any_bad else 0
         log: dict[str, float] = {"Physics/resets": float(nbad)}
         # per-step mean hook-to-contact-target distance: whether exploration brings the hook to the object
-        log["Metrics/ee_target_distance"] = float((self.ee_pos - self.target_pos).norm(dim=1).mean())
+        log["Metrics/ee_target_distance"] = float(torch.from_numpy(self._ee_target_distance()).mean())
         self.physics_resets_total += nbad
-        finished = torch.from_numpy(np.flatnonzero(dones_np & ~bad_np))
+        finished_np = np.flatnonzero(dones_np & ~bad_np) if any_bad else np.flatnonzero(dones_np)
+        finished = torch.from_numpy(finished_np)
         extras["episodes"] = self._episode_records(finished)
-        if finished.numel():
-            for i, name in enumerate(self.term_names):
-                log[f"Episode_Reward/{name}"] = float(self.ep_sums[finished, i].mean())
-            for g, gname in enumerate(GROUP_NAMES):
-                sel = self.term_groups == g
-                log[f"Episode_Group/{gname}"] = float(self.ep_sums[finished][:, sel].sum(1).mean())
-            oc = extras["episodes"]["outcome"]
-            for k, name in enumerate(OUTCOMES):
-                log[f"Episode_Outcome/{name}"] = float((oc == k).float().mean())
+        if finished_np.size:
+            # each mean as torch takes it of a contiguous 1-D tensor (rows of a contiguous 2-D one
+            # reduce the same way), so the logged floats are what per-term torch means gave
+            sums = torch.from_numpy(nb["ep_sums"][finished_np])  # (E, T)
+            for name, v in zip(self.term_names, sums.T.contiguous().mean(dim=1).tolist()):
+                log[f"Episode_Reward/{name}"] = v
+            group_means = torch.stack([sums[:, m].sum(1) for m in self._group_masks]).mean(dim=1).tolist()
+            for gname, v in zip(GROUP_NAMES, group_means):
+                log[f"Episode_Group/{gname}"] = v
+            counts = np.bincount(extras["episodes"]["outcome"].numpy(), minlength=len(OUTCOMES))
+            e = np.float32(finished_np.size)
+            for name, c in zip(OUTCOMES, counts.tolist()):
+                log[f"Episode_Outcome/{name}"] = float(np.float32(c) / e)  # = the float32 mean of oc == k
         extras["log"] = log
-        reset_ids = torch.from_numpy(np.flatnonzero(dones_np))
-        if reset_ids.numel():
-            self.reset_with(reset_ids)
+        if dones_np.any():
+            self.reset_with(torch.from_numpy(np.flatnonzero(dones_np)))
         else:
             self._obs = self._compute_obs()
-        rew = groups.float() @ self.group_weights
+        rew = groups32 @ self.group_weights
+        dones = torch.from_numpy(dones_np.astype(np.int64))
         if self.device != "cpu":  # the physics and the bookkeeping stay on the CPU
             extras["reward_groups"], extras["time_outs"] = extras["reward_groups"].to(self.device), extras["time_outs"].to(self.device)
-            return self._obs.to(self.device), rew.to(self.device), dones.long().to(self.device), extras
-        return self._obs, rew, dones.long(), extras
+            return self._obs.to(self.device), rew.to(self.device), dones.to(self.device), extras
+        return self._obs, rew, dones, extras
 
     # ------------------------------------------------------------------ physics
     def _physics(self) -> None:
@@ -368,65 +414,129 @@ class CgxVecEnv(VecEnv):
                                  skip_checks=True, nstep=S.SUBSTEPS, initial_warmstart=None,
                                  state=self.state_out[s:e], sensordata=self.sens_out[s:e], chunk_size=None)
 
-    def _diverged(self, t0: np.ndarray) -> np.ndarray:
-        """NaN/inf state, MuJoCo's internal instability reset (time jumps back), or exploding velocity."""
-        st = self.state
-        finite = np.isfinite(st.sum(axis=1))  # a NaN/inf anywhere poisons the sum
-        reset_inside = np.abs(st[:, 0] - (t0 + S.CONTROL_DT)) > 0.5 * S.PHYSICS_DT
+    def _diverged(self, t0: np.ndarray, st: np.ndarray | None = None) -> np.ndarray:
+        """NaN/inf state, MuJoCo's internal instability reset (time jumps back), or exploding velocity.
+
+        ``st``: the state in rows layout (nstate, N) if the caller has it (reductions over rows are
+        cheaper than over the (N, nstate) buffer's columns)."""
+        st = np.ascontiguousarray(self.state.T) if st is None else st
+        finite = np.isfinite(st.sum(axis=0))  # a NaN/inf anywhere poisons the sum
+        reset_inside = np.abs(st[0] - (t0 + S.CONTROL_DT)) > 0.5 * S.PHYSICS_DT
         with np.errstate(invalid="ignore"):
-            exploding = ~(np.abs(st[:, self._qvel_slice]).max(axis=1) < 100.0)
+            exploding = ~(np.abs(st[self._qvel_slice]).max(axis=0) < 100.0)
         return ~finite | reset_inside | exploding
 
     # ------------------------------------------------------------------ derived state
-    def _update_derived(self) -> None:
-        """Kinematic quantities every term reads, from the state buffer.
+    def _update_derived(self, st: np.ndarray | None = None, with_ee: bool = True) -> None:
+        """Kinematic quantities every term reads, from the state buffer (``st``: it in rows layout).
 
         Computed in numpy "rows" layout (cgx.sim.kinematics ``*_rows``: every component one
-        contiguous row) and exposed as torch views (N, 3) without copies: at N = 256 a numpy op costs
-        ~0.4 us, a torch op ~1-2.5 us, a torch advanced index ~8 us and a batched 3x3 matmul ~14 us.
+        contiguous row) into ``self._rows``: at N = 256 a numpy op costs ~0.4 us, a torch op
+        ~1-2.5 us, a torch advanced index ~8 us and a batched 3x3 matmul ~14 us. The torch (N, 3)
+        attributes the term functions read (``obj_pos``, ``goal_err``, ``ee_pos``, ...) are built
+        from these rows on first access in a step (see ``_derived``), so the fused hot path never
+        pays for them.
         """
         sl = self._sl
-        st = np.ascontiguousarray(self.state.T)  # (nstate, N)
-        t = lambda rows: torch.from_numpy(np.ascontiguousarray(rows.T))  # noqa: E731  (3, N) -> (N, 3)
+        st = np.ascontiguousarray(self.state.T) if st is None else st
+        self._cache = {}
         bq, bv = st[sl["base_q"]], st[sl["base_v"]]
         base = bq[[0, 1, 3]]
         yaw = bq[2]
-        self._yaw_cs_np = (np.cos(yaw), np.sin(yaw))
-        self.base_pos, self.base_yaw = t(base), torch.from_numpy(yaw)
-        self.yaw_cs = (torch.from_numpy(self._yaw_cs_np[0]), torch.from_numpy(self._yaw_cs_np[1]))
         blv = bv[[0, 1, 3]]
-        self.base_lin_vel, self.base_yaw_rate = t(blv), torch.from_numpy(bv[2])
         q = st[sl["arm_q"]]
-        self.arm_q, self.arm_dq = t(q), t(st[sl["arm_v"]])
-        ee = arm_site_rows(self.fk, base, yaw, q)
-        self.ee_pos = t(ee)
-        pts = self.target_local.numpy().T
-        goal = self.goal.numpy().T
+        if with_ee:
+            ee, cy, sy = arm_site_yaw_rows(self.fk, base, yaw, q)
+        else:  # after a reset only the observations are needed now; the hook when asked for (_Rows)
+            ee, cy, sy = None, np.cos(yaw), np.sin(yaw)
+        self._yaw_cs_np = (cy, sy)
+        nb = self._np
+        pts = nb["target_local"].T
+        goal = nb["goal"].T
+        qq = None
         if self.kind == "free":
             pos, quat = st[sl["obj_pos"]], st[sl["obj_quat"]]
             vel = st[sl["obj_linvel"]]
-            ang = quat_rotate_rows(quat, st[sl["obj_angvel"]])
-            tilt = tilt_deg_rows(quat)
-            target = pos + quat_rotate_rows(quat, pts)
+            v2 = np.empty((3, 2, self.num_envs))  # angular velocity (body frame) and contact point (object frame)
+            v2[:, 0] = st[sl["obj_angvel"]]
+            v2[:, 1] = pts
+            rot = quat_rotate_rows(quat[:, None], v2)  # both rotated to world in one pass
+            ang = rot[:, 0]
+            qq = quat * quat
+            tilt = tilt_deg_rows(quat, qq)
+            target = pos + rot[:, 1]
             err = goal - pos
             err[2] = 0.0
+            door_q = None
         else:
             qd, dq = st[sl["door_q"]], st[sl["door_v"]]
-            self.door_angle = torch.from_numpy(qd)
+            door_q = qd
             axis, anchor = self._door_np["axis"], self._door_np["anchor"]
-            pos = anchor + rotate_about_rows(axis, qd, self._door_np["handle0"] - anchor)
+            # the handle and the target, rotated about the hinge in one pass
+            swung = rotate_about_parts_rows(self._door_axis2, np.cos(qd), np.sin(qd), self._door_lever, self._door_kxv,
+                                            self._door_kv)
+            pos = anchor + swung[:, 0]
             ang = axis * dq
             vel = cross_rows(ang, pos - anchor)
-            quat = quat_mul_rows(axis_angle_quat_rows(axis, qd), self._door_np["quat0"])
+            h = qd / 2  # door orientation: the hinge rotation (axis-angle quaternion) times the q = 0 one
+            quat = quat_mul_const_rows(np.cos(h), axis * np.sin(h), self._door_quat0_terms)
             tilt = np.zeros(self.num_envs)
-            p0 = self._door_np["pos0"] + quat_rotate_rows(self._door_np["quat0"], pts)
-            pw = anchor + rotate_about_rows(axis, qd, p0 - anchor)
-            target = np.where(self.target_on_door.numpy()[None], pw, pts)  # casing frame = world
+            pw = anchor + swung[:, 1]
+            target = np.where(nb["target_on_door"][None], pw, pts)  # casing frame = world
             err = goal - pos
-        self._rows = {"base": base, "blv": blv, "pos": pos, "quat": quat, "vel": vel, "ang": ang, "target": target, "err": err}
-        self.obj_pos, self.obj_quat, self.obj_vel, self.obj_ang_vel = t(pos), t(quat), t(vel), t(ang)
-        self.obj_tilt = torch.from_numpy(tilt)
-        self.target_pos, self.goal_err = t(target), t(err)
+        self._rows = _Rows(self.fk, base=base, yaw=yaw, blv=blv, yaw_rate=bv[2], q=q, dq=st[sl["arm_v"]], pos=pos, quat=quat,
+                           vel=vel, ang=ang, tilt=tilt, target=target, err=err, door_q=door_q, qq=qq)
+        if ee is not None:
+            self._rows["ee"] = ee
+
+    def _derived(self, key: str) -> torch.Tensor:
+        """Torch view of the derived row ``key`` this step: (N, 3) contiguous for vectors, (N,) for scalars."""
+        v = self._cache.get(key)
+        if v is None:
+            rows = self._rows[key]
+            v = torch.from_numpy(np.ascontiguousarray(rows.T) if rows.ndim == 2 else rows)
+            self._cache[key] = v
+        return v
+
+    base_pos = property(lambda self: self._derived("base"), doc="(N, 3) base x, y, height (world)")
+    base_yaw = property(lambda self: self._derived("yaw"))
+    base_lin_vel = property(lambda self: self._derived("blv"), doc="(N, 3) base vx, vy, vz (world)")
+    base_yaw_rate = property(lambda self: self._derived("yaw_rate"))
+    arm_q = property(lambda self: self._derived("q"))
+    arm_dq = property(lambda self: self._derived("dq"))
+    ee_pos = property(lambda self: self._derived("ee"), doc="(N, 3) hook site ``ee`` (world)")
+    obj_pos = property(lambda self: self._derived("pos"), doc="(N, 3) tracked object point (free: body origin; door: handle)")
+    obj_quat = property(lambda self: self._derived("quat"))
+    obj_vel = property(lambda self: self._derived("vel"))
+    obj_ang_vel = property(lambda self: self._derived("ang"))
+    obj_tilt = property(lambda self: self._derived("tilt"), doc="(N,) object tilt (deg)")
+    target_pos = property(lambda self: self._derived("target"), doc="(N, 3) sampled contact point (world)")
+    goal_err = property(lambda self: self._derived("err"), doc="(N, 3) goal - object point (free objects: z = 0)")
+    door_angle = property(lambda self: self._derived("door_q"))
+
+    @property
+    def contact(self) -> torch.Tensor:
+        """(N,) bool: the base touched the object in some substep of this control step."""
+        return torch.from_numpy(self._contact_np)
+
+    @property
+    def yaw_cs(self) -> tuple[torch.Tensor, torch.Tensor]:
+        return torch.from_numpy(self._yaw_cs_np[0]), torch.from_numpy(self._yaw_cs_np[1])
+
+    def _goal_distance(self) -> np.ndarray:
+        """(N,) the values of ``goal_err.norm(dim=1)``, once a step (the fused rewards share it)."""
+        d = self._cache.get("goal_distance")
+        if d is None:
+            d = self._cache["goal_distance"] = norm_rows(self._rows["err"])
+        return d
+
+    def _ee_target_distance(self) -> np.ndarray:
+        """(N,) the values of ``(ee_pos - target_pos).norm(dim=1)``, once a step (reward and log share it)."""
+        d = self._cache.get("ee_target_distance")
+        if d is None:
+            r = self._rows
+            d = self._cache["ee_target_distance"] = norm_rows(r["ee"] - r["target"])
+        return d
 
     def joint_limit_fraction(self) -> torch.Tensor:
         """(N,) fraction of the 6 arm joints within 10 % of their range from a position limit."""
@@ -439,33 +549,34 @@ class CgxVecEnv(VecEnv):
         """The policy and critic groups: the terms of cgx.sim.mdp.observations, fused.
 
         Equal to concatenating ``observations.POLICY`` (+ ``CRITIC_EXTRA``) term by term (a test
-        checks it), computed in numpy rows into one preallocated (53, N) buffer.
+        checks it), computed in numpy rows into one preallocated (53, N) buffer. The 8 world-frame
+        vectors are gathered in one (3, 8, N) buffer and turned into the base frame together.
         """
-        r, buf = self._rows, self._obs_buf
+        r, buf, w = self._rows, self._obs_buf, self._world
         c, s = self._yaw_cs_np
-        c0, c1 = quat_axes_rows(r["quat"])
-
-        def to_base(v, at):  # world (3, N) -> base frame, written at rows at..at+3
-            buf[at] = c * v[0] + s * v[1]
-            buf[at + 1] = c * v[1] - s * v[0]
-            buf[at + 2] = v[2]
-
-        buf[0:6] = self.arm_q.numpy().T - self._arm_q_default_col
-        buf[6:12] = self.arm_dq.numpy().T
+        base = r["base"]
+        w[:, 0] = r["blv"]
+        np.subtract(r["pos"], base, out=w[:, 1])
+        quat_axes_rows(r["quat"], w[:, 2], w[:, 3], r["qq"])
+        w[:, 4] = r["err"]
+        w[:, 5] = r["vel"]
+        w[:, 6] = r["ang"]
+        np.subtract(r["target"], base, out=w[:, 7])
+        bx = c * w[0] + s * w[1]  # (8, N): world -> base frame, x
+        by = c * w[1] - s * w[0]
+        buf[0:6] = r["q"] - self._arm_q_default_col
+        buf[6:12] = r["dq"]
         buf[12:15] = self._gravity_col
-        to_base(r["blv"], 15)
-        buf[18] = self.base_yaw_rate.numpy()
-        buf[19] = r["base"][2]
-        buf[20:30] = self.actions.numpy().T
-        to_base(r["pos"] - r["base"], 30)
-        to_base(c0, 33)
-        to_base(c1, 36)
-        to_base(r["err"], 39)
-        to_base(r["vel"], 42)
-        to_base(r["ang"], 45)
-        to_base(r["target"] - r["base"], 48)
-        buf[51] = self.obj_mass.numpy()
-        buf[52] = self.obj_friction.numpy()
+        buf[15], buf[16], buf[17] = bx[0], by[0], w[2, 0]
+        buf[18] = r["yaw_rate"]
+        buf[19] = base[2]
+        buf[20:30] = self._np["act"].T
+        vec = buf[30:51].reshape(7, 3, -1)  # rows 30..50: 7 vectors x (x, y, z)
+        vec[:, 0] = bx[1:]
+        vec[:, 1] = by[1:]
+        vec[:, 2] = w[2, 1:]
+        buf[51] = self._np["obj_mass"]
+        buf[52] = self._np["obj_friction"]
         out = torch.from_numpy(buf.T.astype(np.float32))
         return TensorDict({"policy": out[:, :42], "critic": out}, batch_size=[self.num_envs])
 
@@ -477,22 +588,23 @@ class CgxVecEnv(VecEnv):
 
     # ------------------------------------------------------------------ episodes and resets
     def _episode_records(self, ids: torch.Tensor) -> dict[str, torch.Tensor]:
-        if ids.numel() == 0:
-            return {k: v.clone() for k, v in self._empty_records.items()}
-        final = self.goal_err[ids].norm(dim=1)
-        disp = (self.obj_pos[ids] - self.obj_start[ids])
-        if self.kind == "free":
-            disp = disp[:, :2]
-        disp = disp.norm(dim=1)
-        oc = outcomes.classify(final, self.collided[ids], self.tipped[ids], disp, self.spec.success_radius, self.spec.min_displacement)
+        if ids.numel() == 0:  # zero-size tensors: nothing can be written into them, so they are shared
+            return dict(self._empty_records)
+        idn, r, nb = ids.numpy(), self._rows, self._np
+        f32 = lambda x: torch.from_numpy(x.astype(np.float32))  # noqa: E731  (= Tensor.float())
+        final = norm_rows(r["err"][:, idn])
+        disp = r["pos"][:, idn] - nb["obj_start"][idn].T
+        disp = norm_rows(disp[:2] if self.kind == "free" else disp)
+        oc = outcomes.classify_np(final, nb["collided"][idn], nb["tipped"][idn], disp, self.spec.success_radius,
+                                  self.spec.min_displacement)
         rec = {
-            "env_ids": ids.clone(), "outcome": oc, "success": oc == outcomes.SUCCESS,
-            "completion_time": self.first_entry[ids].float(), "final_distance": final.float(),
-            "displacement": disp.float(), "max_tilt": self.max_tilt[ids].float(),
+            "env_ids": ids.clone(), "outcome": torch.from_numpy(oc), "success": torch.from_numpy(oc == outcomes.SUCCESS),
+            "completion_time": f32(nb["first_entry"][idn]), "final_distance": f32(final),
+            "displacement": f32(disp), "max_tilt": f32(nb["max_tilt"][idn]),
         }
         if self.spec.joint_limit_fraction:
-            steps = self.episode_length_buf[ids].clamp_min(1).to(torch.float64)
-            rec["joint_limit_fraction"] = (self.limit_frac_sum[ids] / steps).float()
+            steps = np.maximum(self.episode_length_buf.numpy()[idn], 1).astype(np.float64)
+            rec["joint_limit_fraction"] = f32(nb["limit_frac_sum"][idn] / steps)
         return rec
 
     def reset(self) -> tuple[TensorDict, dict]:
@@ -512,109 +624,161 @@ class CgxVecEnv(VecEnv):
         ``friction`` (n,), ``mass`` (n,) object friction coefficient and mass (kg).
         Returns the new observations (all envs). Used by the resets in ``step``, by tests and by the
         qualitative ``goals`` report (fixed poses, goals on a circle).
+
+        Sampling: the env's seeded torch generator, one call for all the uniforms a reset needs (the
+        same numbers, in the same order, as the cgx.sim.mdp.events functions draw: the reset is
+        identical to sampling with them; tests check), then numpy arithmetic and torch's cos, sin
+        and atan2. The writes go through numpy views of the buffers (a torch advanced-index write
+        costs ~8 us): a reset step stays cheap.
         """
         ids = torch.arange(self.num_envs) if env_ids is None else torch.as_tensor(env_ids, dtype=torch.long).reshape(-1)
         n = ids.numel()
         if n == 0:
             return self._obs
-        g, sp, info = self.gen, self.spec, self.info
-        as64 = lambda x: torch.as_tensor(x, dtype=torch.float64)  # noqa: E731
-        st = self.default_states[ids].clone()
+        idn = ids.numpy()
+        sp, info, nb = self.spec, self.info, self._np
+        f64 = lambda x: torch.as_tensor(x, dtype=torch.float64).detach().cpu().numpy()  # noqa: E731
+        free = self.kind == "free"
+        pi = math.pi
+        # every uniform this reset needs, in the order the cgx.sim.mdp.events functions draw them
+        # (object yaw; goal radius, angle; robot distance, bearing, yaw noise; arm; contact point;
+        # friction; mass; base mass), from one generator call
+        draw_yaw = free and object_yaw is None and sp.random_object_yaw
+        u = events.draws(self.gen, {"yaw": n * draw_yaw, "goal": 2 * n * (free and goals is None),
+                                    "robot": 3 * n * (robot_pose is None), "arm": 6 * n * (arm_q is None),
+                                    "contact": n * (contact_index is None), "friction": n * (friction is None),
+                                    "mass": n * (mass is None), "base_mass": n})
+        st = nb["default_states"][idn]  # a copy (advanced index)
         qp0 = info.s_qpos
-        # object
-        if self.kind == "free":
-            yaw = as64(object_yaw) if object_yaw is not None else (
-                events.uniform(-math.pi, math.pi, n, g) if sp.random_object_yaw else torch.zeros(n, dtype=torch.float64))
-            oq = qp0 + info.obj_qpos
-            st[:, oq[0]] = 0.0
-            st[:, oq[1]] = 0.0
-            st[:, oq[3]] = torch.cos(yaw / 2)
-            st[:, oq[4]] = 0.0
-            st[:, oq[5]] = 0.0
-            st[:, oq[6]] = torch.sin(yaw / 2)
-            centre = torch.zeros(n, 2, dtype=torch.float64)
-            gxy = as64(goals).reshape(n, 2) if goals is not None else events.goals_in_disk(centre, sp.goal_radius, g)
-            self.goal[ids, :2] = gxy
-            self.goal[ids, 2] = 0.0
-            bearing, bearing_centre = (-math.pi, math.pi), None
-            if sp.robot_behind_deg is not None:  # start on the object's far side from the goal
+        # angles whose cos/sin this reset needs, gathered for one torch.cos and one torch.sin call
+        # (torch's cos/sin give each element the same value whatever else is in the tensor)
+        angles: list[np.ndarray] = []
+        bearing_centre = None
+        if free:
+            yaw = f64(object_yaw).reshape(n) if object_yaw is not None else (
+                events.uniform_np(-pi, pi, u["yaw"]) if draw_yaw else np.zeros(n))
+            angles.append(yaw / 2)
+            if goals is None:  # events.goals_in_disk around the origin
+                ur, ua = np.split(u["goal"], 2)
+                gr = sp.goal_radius * torch.sqrt(torch.from_numpy(ur)).numpy()  # torch's sqrt: not numpy's rounding
+                angles.append(2 * pi * ua)
+            else:
+                gxy = f64(goals).reshape(n, 2)
+            clearance = nb["obj_radius"][idn] + sp.robot_clearance
+            bearing = (-pi, pi)
+            if sp.robot_behind_deg is not None and robot_pose is None:
+                # start on the object's far side from the goal: the goal first, then the robot's bearing
+                c, s = events.cos_sin(angles)
+                angles = []
+                if goals is None:
+                    gxy = np.stack([0.0 + gr * c[1], 0.0 + gr * s[1]], axis=1)  # centre (0, 0) + ...
                 half = math.radians(sp.robot_behind_deg)
-                bearing, bearing_centre = (-half, half), torch.atan2(gxy[:, 1], gxy[:, 0]) + math.pi
-            clearance = self.obj_radius[ids] + sp.robot_clearance
+                g2 = torch.from_numpy(gxy)  # (n, 2): atan2 of its strided columns, as the events path takes it
+                bearing, bearing_centre = (-half, half), (torch.atan2(g2[:, 1], g2[:, 0]) + math.pi).numpy()
+        else:
+            front = self.door_front.numpy()[idn]
+            fa = torch.atan2(torch.from_numpy(np.ascontiguousarray(front[:, 1])), torch.from_numpy(np.ascontiguousarray(front[:, 0])))
+            clearance = nb["obj_radius"][idn] + self.door_len.numpy()[idn] + 0.45
+            bearing = (0.0, 0.0)  # in front of the door, facing it (rotated by fa below)
+        if robot_pose is None:  # events.robot_near_object
+            ud, ub, un = np.split(u["robot"], 3)
+            dist = clearance + sp.robot_spread * ud
+            bear = bearing[0] + (bearing[1] - bearing[0]) * ub
+            if bearing_centre is not None:
+                bear = bear + bearing_centre
+            ryaw = bear + pi + sp.robot_yaw_noise * (2 * un - 1)
+            angles += [bear, ryaw]
+        if angles:
+            c2, s2 = events.cos_sin(angles)
+            c, s = (c2, s2) if bearing_centre is None else (c + c2, s + s2)  # lists: [yaw/2, goal angle,] bear, ryaw
+        if free:
+            st[:, qp0 + info.obj_qpos[[0, 1, 4, 5]]] = 0.0
+            st[:, qp0 + info.obj_qpos[3]] = c[0]
+            st[:, qp0 + info.obj_qpos[6]] = s[0]
+            if goals is None and bearing_centre is None:
+                gxy = np.stack([0.0 + gr * c[1], 0.0 + gr * s[1]], axis=1)  # centre (0, 0) + ...
+            nb["goal"][idn, :2] = gxy
+            nb["goal"][idn, 2] = 0.0
         else:
             st[:, qp0 + info.obj_qpos[0]] = 0.0
-            self.goal[ids] = self.door_goal[ids]
-            fa = torch.atan2(self.door_front[ids, 1], self.door_front[ids, 0])
-            bearing = None
-            clearance = self.obj_radius[ids] + self.door_len[ids] + 0.45
+            nb["goal"][idn] = self.door_goal.numpy()[idn]
         # robot
         if robot_pose is not None:
-            rp = as64(robot_pose).reshape(n, 3)
+            rp = f64(robot_pose).reshape(n, 3)
             bx, by, byaw = rp[:, 0], rp[:, 1], rp[:, 2]
-        elif bearing is None:  # dishwasher: in front of the door, facing it
-            bx, by, byaw = events.robot_near_object(n, clearance, g, sp.robot_spread, sp.robot_yaw_noise, (0.0, 0.0))
-            rot = torch.stack([torch.cos(fa), torch.sin(fa)], dim=1)
-            x, y = bx * rot[:, 0] - by * rot[:, 1], bx * rot[:, 1] + by * rot[:, 0]
-            bx, by, byaw = x, y, torch.atan2(torch.sin(byaw + fa), torch.cos(byaw + fa))
         else:
-            bx, by, byaw = events.robot_near_object(n, clearance, g, sp.robot_spread, sp.robot_yaw_noise, bearing,
-                                                    bearing_centre)
+            bx, by = dist * c[-2], dist * s[-2]
+            byaw = torch.atan2(torch.from_numpy(s[-1]), torch.from_numpy(c[-1]))
+            if not free:  # rotate the pose about the dishwasher by the door's facing angle
+                cf, sf = torch.cos(fa).numpy(), torch.sin(fa).numpy()
+                bx, by = bx * cf - by * sf, bx * sf + by * cf
+                y = byaw + fa
+                byaw = torch.atan2(torch.sin(y), torch.cos(y))
+            byaw = byaw.numpy()
         b = qp0 + info.base_qpos
         st[:, b[0]], st[:, b[1]], st[:, b[2]] = bx, by, byaw
         if arm_q is not None:
-            q = as64(arm_q).reshape(n, 6)
+            q = f64(arm_q).reshape(n, 6)
         else:
-            q = self.arm_q_default + sp.arm_noise * (2 * torch.rand(n, 6, generator=g, dtype=torch.float64) - 1)
-        q = torch.maximum(torch.minimum(q, self.arm_range[:, 1]), self.arm_range[:, 0])
+            q = self._arm_q_default_np + sp.arm_noise * (2 * u["arm"].reshape(n, 6) - 1)
+        q = np.maximum(np.minimum(q, self._arm_hi_np), self._arm_lo_np)
         st[:, qp0 + info.arm_qpos] = q
         # arm actuators are position servos on ctrl; base filter states start at rest
-        self.state_t[ids] = st
+        self.state[idn] = st
         # exploration target and physics randomisation
-        self.target_idx[ids] = as64(contact_index).long() if contact_index is not None else events.choose(self.npoints[ids], g)
-        self.target_local[ids] = self.points[ids, self.target_idx[ids]]
-        self.target_on_door[ids] = self.point_on_door[ids, self.target_idx[ids]]
-        fr = as64(friction) if friction is not None else events.uniform(*sp.friction_range, n, g)
-        ms = as64(mass) if mass is not None else events.uniform(*sp.mass_range, n, g)
-        bm = self.base_mass0 + events.uniform(-sp.base_mass_delta, sp.base_mass_delta, n, g)
-        self._write_models(ids, fr, ms, bm)
-        self.obj_friction[ids], self.obj_mass[ids] = fr, ms
+        if contact_index is not None:
+            ti = f64(contact_index).astype(np.int64).reshape(n)
+        else:  # events.choose
+            k = nb["npoints"][idn]
+            ti = np.minimum((u["contact"] * k).astype(np.int64), k - 1)
+        nb["target_idx"][idn] = ti
+        nb["target_local"][idn] = nb["points"][idn, ti]
+        nb["target_on_door"][idn] = nb["point_on_door"][idn, ti]
+        if not free:
+            dn = self._door_np
+            p0 = dn["pos0"][:, idn] + quat_rotate_rows(dn["quat0"][:, idn], nb["target_local"][idn].T)
+            self._door_lever[:, 1, idn] = lever = p0 - dn["anchor"][:, idn]
+            kxv, kv = rodrigues_parts_rows(dn["axis"][:, idn], lever)
+            self._door_kxv[:, 1, idn], self._door_kv[1, idn] = kxv, kv
+        fr = f64(friction).reshape(n) if friction is not None else events.uniform_np(*sp.friction_range, u["friction"])
+        ms = f64(mass).reshape(n) if mass is not None else events.uniform_np(*sp.mass_range, u["mass"])
+        bm = self.base_mass0 + events.uniform_np(-sp.base_mass_delta, sp.base_mass_delta, u["base_mass"])
+        self._write_models(idn, fr, ms, bm)
+        nb["obj_friction"][idn], nb["obj_mass"][idn] = fr, ms
         # episode buffers
-        self.episode_length_buf[ids] = 0
-        self.actions[ids] = 0.0
-        self.prev_actions[ids] = 0.0
-        self.raw_actions[ids] = 0.0
-        self.ep_sums[ids] = 0.0
-        self.max_tilt[ids] = 0.0
-        self.collided[ids] = False
-        self.tipped[ids] = False
-        self.contact[ids] = False
-        self.first_entry[ids] = math.nan
-        self.limit_frac_sum[ids] = 0.0
-        self._update_derived()
-        self.obj_start[ids] = self.obj_pos[ids]
-        self.goal_dist0[ids] = self.goal_err[ids].norm(dim=1)
+        self.episode_length_buf.numpy()[idn] = 0
+        for k in ("act", "prev", "raw", "ep_sums", "max_tilt", "limit_frac_sum"):
+            nb[k][idn] = 0.0
+        for k in ("collided", "tipped"):
+            nb[k][idn] = False
+        self._contact_np[idn] = False
+        nb["first_entry"][idn] = math.nan
+        self._update_derived(with_ee=False)  # the hook position is computed if someone asks for it
+        r = self._rows
+        nb["obj_start"][idn] = r["pos"][:, idn].T
+        nb["goal_dist0"][idn] = norm_rows(r["err"][:, idn])
         self._obs = self._compute_obs()
         return self._obs
 
-    def _write_models(self, ids: torch.Tensor, friction: torch.Tensor, mass: torch.Tensor, base_mass: torch.Tensor) -> None:
+    def _write_models(self, ids: np.ndarray, friction: np.ndarray, mass: np.ndarray, base_mass: np.ndarray) -> None:
         """Mass and friction randomisation on the reset envs' own model copies.
 
         The one per-env loop outside MuJoCo: each env's MjModel is a separate C struct, so the writes
         cannot be batched. It runs once per *reset* env (3 small array writes), not per step.
         """
         info = self.info
-        mb, geoms = self.mass_bodies, info.object_geoms
-        for j, i in enumerate(ids.tolist()):
+        mb, geoms, bb = self.mass_bodies, info.object_geoms, info.base_body
+        free = self.kind == "free"
+        for i, f, ms, bm in zip(ids.tolist(), friction.tolist(), mass.tolist(), base_mass.tolist()):
             m = self.models[i]
-            m.geom_friction[geoms, 0] = float(friction[j])
-            if self.kind == "free":
-                m0, I0 = self.obj_body_mass0[i], self.obj_body_inertia0[i]
-                scale = float(mass[j]) / max(float(m0.sum()), 1e-9)
-                m.body_mass[mb] = m0 * scale
-                m.body_inertia[mb] = I0 * scale
-            s = float(base_mass[j]) / self.base_mass0
-            m.body_mass[info.base_body] = self.base_mass0 * s
-            m.body_inertia[info.base_body] = self.base_inertia0 * s
+            m.geom_friction[geoms, 0] = f
+            if free:
+                scale = ms / self.obj_mass_sum0[i]
+                m.body_mass[mb] = self.obj_body_mass0[i] * scale
+                m.body_inertia[mb] = self.obj_body_inertia0[i] * scale
+            s = bm / self.base_mass0
+            m.body_mass[bb] = self.base_mass0 * s
+            m.body_inertia[bb] = self.base_inertia0 * s
 
     # ------------------------------------------------------------------ benchmarking
     def raw_rollout_seconds(self, steps: int) -> float:
@@ -634,6 +798,21 @@ class CgxVecEnv(VecEnv):
         if self.rollout is not None:
             self.rollout.close()
             self.rollout = None
+
+
+class _Rows(dict):
+    """The env's derived rows of one step; ``"ee"`` (the hook site) is computed on first access when
+    the env did not need it (after a reset)."""
+
+    def __init__(self, fk: ArmFK, **rows: Any):
+        super().__init__(rows)
+        self.fk = fk
+
+    def __missing__(self, key: str) -> np.ndarray:
+        if key != "ee":
+            raise KeyError(key)
+        ee = self["ee"] = arm_site_yaw_rows(self.fk, self["base"], self["yaw"], self["q"])[0]
+        return ee
 
 
 def _state_slices(info: S.SceneInfo) -> dict[str, Any]:

@@ -16,6 +16,7 @@ Precedence (first that applies wins), written once here:
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 SUCCESS, COLLISION, TIPOVER, MISSED_CONTACT, TIMEOUT = range(5)
@@ -29,4 +30,15 @@ def classify(final_distance: torch.Tensor, collided: torch.Tensor, tipped: torch
     out = torch.where(final_distance < success_radius, torch.full_like(out, SUCCESS), out)
     out = torch.where(tipped, torch.full_like(out, TIPOVER), out)
     out = torch.where(collided, torch.full_like(out, COLLISION), out)
+    return out
+
+
+def classify_np(final_distance: np.ndarray, collided: np.ndarray, tipped: np.ndarray, displacement: np.ndarray,
+                success_radius: float = 0.2, min_displacement: float = 0.2) -> np.ndarray:
+    """:func:`classify` on numpy arrays (the env's bookkeeping is numpy; a test checks they agree)."""
+    out = np.full(final_distance.shape, TIMEOUT, dtype=np.int64)
+    out[displacement < min_displacement] = MISSED_CONTACT
+    out[final_distance < success_radius] = SUCCESS
+    out[tipped] = TIPOVER
+    out[collided] = COLLISION
     return out

@@ -1,0 +1,216 @@
+"""The env's fast paths give exactly what the reference functions give (not merely close values).
+
+- fused reward kernels (cgx.sim.mdp.rewards_fused) == the term functions, for every term and params
+  dict the tasks and the tuning options use, and unknown terms/params take the generic path;
+- the numpy-rows kinematics (arm FK on row pairs, norms, quaternion products with a fixed factor,
+  Rodrigues from precomputed parts) == the one-op-per-row / torch versions;
+- reset sampling (one generator call, batched trig) == the cgx.sim.mdp.events functions in turn;
+- the numpy outcome classification == outcomes.classify.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from cgx.sim.mdp import events, outcomes, rewards, rewards_fused
+from cgx.sim.vec_env import RewardTerm
+
+# every params dict the tasks use (task files) plus the tuning options (cgx.rl.tune)
+VARIANTS = [
+    ("object_velocity_to_goal", rewards.object_velocity_to_goal, {"max_speed": 1.0}),
+    ("object_velocity_to_goal", rewards.object_velocity_to_goal, {"max_speed": 1.0, "min_speed": 0.0}),
+    ("object_velocity_to_goal", rewards.object_velocity_to_goal, {"max_speed": 0.5, "min_speed": -0.2}),
+    ("object_position_tracking", rewards.object_position_tracking, {"std": 1.0}),
+    ("object_position_tracking", rewards.object_position_tracking, {"std": 1.0, "relative": True}),
+    ("object_position_tracking", rewards.object_position_tracking, {"std": 0.7, "relative": False}),
+    ("ee_contact_tracking", rewards.ee_contact_tracking, {"std": 0.5}),
+    ("base_action_rate", rewards.action_rate, {"dims": slice(0, 4)}),
+    ("arm_action_rate", rewards.action_rate, {"dims": slice(4, 10)}),
+    ("some_action_rate", rewards.action_rate, {"dims": [0, 3, 7]}),
+    ("hook_height", rewards.hook_height, {"min_height": 0.15}),
+    ("action_limits", rewards.action_limits, {}),
+    ("failure_termination", rewards.failure_termination, {}),
+]
+
+
+def _roll(env, steps, seed=0, scale=2.4):
+    g = torch.Generator().manual_seed(seed)
+    for _ in range(steps):  # actions beyond [-1, 1] too, so action_limits is not all zeros
+        env.step(torch.rand(env.num_envs, 10, generator=g) * scale - scale / 2)
+
+
+@pytest.mark.parametrize("task", ["box_push", "chair_transport", "dishwasher_open"])
+def test_fused_reward_kernels_equal_the_term_functions(make, task):
+    env = make(task, num_envs=6, seed=3, episode_length_s=0.3)  # resets happen within the roll
+    terms = [RewardTerm(n, f, 1.0, "task", dict(p)) for n, f, p in VARIANTS]
+    assert all(rewards_fused.kernel_for(t) is not None for t in terms)  # all of them take the fast path
+    for _ in range(6):
+        _roll(env, 4)
+        got = rewards_fused.reward_terms(env, terms)
+        want = torch.stack([t.func(env, **t.params) for t in terms], dim=1)
+        assert torch.equal(got, want.to(torch.float64)), [t.name for t, ok in zip(terms, (got == want).all(0)) if not ok]
+    # the env's own reward path (its spec's terms) agrees with the term functions too
+    own = rewards_fused.RewardEvaluator().rows(env, env.spec.rewards)
+    ref = torch.stack([t.func(env, **t.params) for t in env.spec.rewards]).numpy()
+    assert np.array_equal(own, ref)
+
+
+def test_kernel_defaults_match_the_term_functions():
+    for func, k in rewards_fused.KERNELS.items():
+        want = {n: p.default for n, p in inspect.signature(func).parameters.items() if n != "env"}
+        got = {n: p.default for n, p in inspect.signature(k.fn).parameters.items() if n != "env"}
+        assert got == want, func.__name__
+
+
+def test_unknown_terms_and_params_take_the_generic_path(make):
+    env = make("box_push", num_envs=4, seed=1)
+    _roll(env, 3)
+    calls = []
+
+    def custom(env, k: float = 2.0):
+        calls.append(k)
+        return env.obj_pos[:, 0] * k
+
+    terms = [RewardTerm("custom", custom, 1.0, "task", {"k": 3.0}),
+             RewardTerm("hook", rewards.hook_height, 1.0, "task", {"min_height": torch.tensor(0.2)}),  # tensor param
+             RewardTerm("rate", rewards.action_rate, 1.0, "task", {"dims": torch.arange(4)})]  # tensor index
+    assert [rewards_fused.kernel_for(t) for t in terms] == [None, None, None]
+    got = rewards_fused.reward_terms(env, terms)
+    want = torch.stack([t.func(env, **t.params) for t in terms], dim=1)
+    assert calls == [3.0, 3.0] and torch.equal(got, want)
+
+
+def test_params_edited_on_a_live_env_are_followed(make):
+    """cgx.rl.tune edits params after construction: the evaluator re-plans."""
+    env = make("box_push", num_envs=4, seed=2)
+    _roll(env, 3)
+    ev = rewards_fused.RewardEvaluator()
+    t = RewardTerm("v", rewards.object_velocity_to_goal, 1.0, "task", {"max_speed": 1.0})
+    a = ev.rows(env, [t])
+    t.params["max_speed"] = torch.tensor(0.5)  # a value the kernel does not take: generic path
+    b = ev.rows(env, [t])
+    assert ev._plan == [None]
+    t.params["max_speed"] = 0.5
+    c = ev.rows(env, [t])
+    assert ev._plan[0] is not None and np.array_equal(b, c)
+    assert np.array_equal(c[0], rewards.object_velocity_to_goal(env, max_speed=0.5).numpy())
+    assert np.array_equal(a[0], rewards.object_velocity_to_goal(env, max_speed=1.0).numpy())
+
+
+def test_arm_fk_on_row_pairs_equals_one_op_per_row(sim_assets):
+    from cgx.assets.library import load_set
+    from cgx.sim import kinematics as K
+    from cgx.sim import scene
+
+    m = scene.compile_scene(load_set(sim_assets[1], "boxes")[0].xml_path)
+    fk = K.ArmFK(m)
+    rng = np.random.default_rng(0)
+    base, yaw, q = rng.normal(size=(3, 300)), rng.uniform(-4, 4, 300), rng.uniform(-3, 3, (6, 300))
+    # the chain one row per op (the previous implementation), as the reference
+    c, s = np.cos(q), np.sin(q)
+    cb, sb, ca, sa = np.cos(q[1] + q[2]), np.sin(q[1] + q[2]), np.cos(q[1]), np.sin(q[1])
+    vx, vy, vz = fk.l5 + fk.sx, -fk.sz * s[5], fk.sz * c[5]
+    ux, uz = c[4] * vx + s[4] * vz, -s[4] * vx + c[4] * vz
+    wx, wy, wz = ux + fk.lf, c[3] * vy - s[3] * uz, s[3] * vy + c[3] * uz
+    px, pz = cb * wx + sb * wz + fk.l1 * ca, -sb * wx + cb * wz - fk.l1 * sa
+    cy, sy, cp, sp = np.cos(yaw), np.sin(yaw), np.cos(yaw + q[0]), np.sin(yaw + q[0])
+    mt = fk.mount
+    want = np.stack([base[0] + cy * mt[0] - sy * mt[1] + cp * px - sp * wy,
+                     base[1] + sy * mt[0] + cy * mt[1] + sp * px + cp * wy, base[2] + (mt[2] + fk.sh) + pz])
+    got, gcy, gsy = K.arm_site_yaw_rows(fk, base, yaw, q)
+    assert np.array_equal(got, want) and np.array_equal(gcy, cy) and np.array_equal(gsy, sy)
+    # and it is the arm's kinematics (MuJoCo's own, through the torch reference)
+    ref = fk.site_position(torch.from_numpy(base.T.copy()), torch.from_numpy(yaw), torch.from_numpy(q.T.copy()))
+    assert np.allclose(got.T, ref.numpy(), atol=1e-12)
+
+
+def test_rows_kinematics_helpers_are_exact():
+    from cgx.sim import kinematics as K
+
+    rng = np.random.default_rng(1)
+    for n in (1, 3, 7, 64, 256, 257):
+        v = rng.normal(size=(3, n)) * np.exp(rng.normal(size=(1, n)) * 2)
+        assert np.array_equal(K.norm_rows(v), torch.from_numpy(v.T.copy()).norm(dim=1).numpy())
+        assert np.array_equal(K.norm_rows(v[:2]), torch.from_numpy(v.T.copy())[:, :2].norm(dim=1).numpy())
+        a, b = rng.normal(size=(4, n)), rng.normal(size=(4, n))
+        assert np.array_equal(K.quat_mul_const_rows(a[0], a[1:], K.quat_mul_terms(b)), K.quat_mul_rows(a, b))
+        k = rng.normal(size=(3, n))
+        k /= np.linalg.norm(k, axis=0)
+        ang, w = rng.uniform(-3, 3, n), rng.normal(size=(3, n))
+        old = w * np.cos(ang) + np.stack([k[1] * w[2] - k[2] * w[1], k[2] * w[0] - k[0] * w[2], k[0] * w[1] - k[1] * w[0]]) \
+            * np.sin(ang) + k * ((k * w).sum(axis=0) * (1 - np.cos(ang)))
+        assert np.array_equal(K.rotate_about_rows(k, ang, w), old)
+        # two vectors per env in one pass (the door's handle and target)
+        two = np.stack([w, v], axis=1)
+        both = K.rotate_about_parts_rows(k[:, None], np.cos(ang), np.sin(ang), two, *K.rodrigues_parts_rows(k[:, None], two))
+        assert np.array_equal(both[:, 0], K.rotate_about_rows(k, ang, w)) and np.array_equal(both[:, 1], K.rotate_about_rows(k, ang, v))
+        q = a / np.linalg.norm(a, axis=0)
+        assert np.array_equal(K.quat_rotate_rows(q[:, None], two)[:, 1], K.quat_rotate_rows(q, v))
+        qq = q * q
+        assert np.array_equal(K.tilt_deg_rows(q, qq), K.tilt_deg_rows(q))
+        assert all(np.array_equal(x, y) for x, y in zip(K.quat_axes_rows(q, qq=qq), K.quat_axes_rows(q)))
+
+
+def _reference_reset(env, n, gen):
+    """What reset_with samples, drawn with the events functions one call at a time (the pre-batching
+    reset path): goal xy, base x/y/yaw, arm q, contact index, friction, mass, base mass."""
+    sp = env.spec
+    out = {}
+    if env.kind == "free":
+        yaw = events.uniform(-math.pi, math.pi, n, gen)
+        out["obj_quat_wz"] = torch.stack([torch.cos(yaw / 2), torch.sin(yaw / 2)], 1)
+        out["goal"] = events.goals_in_disk(torch.zeros(n, 2, dtype=torch.float64), sp.goal_radius, gen)
+        clearance = env.obj_radius[:n] + sp.robot_clearance
+        bx, by, byaw = events.robot_near_object(n, clearance, gen, sp.robot_spread, sp.robot_yaw_noise, (-math.pi, math.pi))
+    else:
+        fa = torch.atan2(env.door_front[:n, 1], env.door_front[:n, 0])
+        clearance = env.obj_radius[:n] + env.door_len[:n] + 0.45
+        bx, by, byaw = events.robot_near_object(n, clearance, gen, sp.robot_spread, sp.robot_yaw_noise, (0.0, 0.0))
+        rot = torch.stack([torch.cos(fa), torch.sin(fa)], dim=1)
+        bx, by = bx * rot[:, 0] - by * rot[:, 1], bx * rot[:, 1] + by * rot[:, 0]
+        byaw = torch.atan2(torch.sin(byaw + fa), torch.cos(byaw + fa))
+    out["base"] = torch.stack([bx, by, byaw], 1)
+    q = env.arm_q_default + sp.arm_noise * (2 * torch.rand(n, 6, generator=gen, dtype=torch.float64) - 1)
+    out["arm"] = torch.maximum(torch.minimum(q, env.arm_range[:, 1]), env.arm_range[:, 0])
+    out["contact"] = events.choose(env.npoints[:n], gen)
+    out["friction"] = events.uniform(*sp.friction_range, n, gen)
+    out["mass"] = events.uniform(*sp.mass_range, n, gen)
+    out["base_mass"] = env.base_mass0 + events.uniform(-sp.base_mass_delta, sp.base_mass_delta, n, gen)
+    return out
+
+
+@pytest.mark.parametrize("task", ["box_push", "dishwasher_open"])
+def test_reset_samples_exactly_what_the_events_functions_draw(make, task):
+    env = make(task, num_envs=5, seed=4)
+    n = 3
+    gen = torch.Generator()
+    gen.set_state(env.gen.get_state())
+    want = _reference_reset(env, n, gen)
+    env.reset_with(torch.arange(n))
+    info, st = env.info, torch.from_numpy(env.state[:n])
+    b = info.s_qpos + info.base_qpos
+    assert torch.equal(st[:, b[:3]], want["base"])
+    assert torch.equal(st[:, info.s_qpos + info.arm_qpos], want["arm"])
+    assert torch.equal(env.target_idx[:n], want["contact"])
+    assert torch.equal(env.obj_friction[:n], want["friction"]) and torch.equal(env.obj_mass[:n], want["mass"])
+    base_mass = torch.tensor([m.body_mass[info.base_body] for m in env.models[:n]], dtype=torch.float64)
+    assert torch.equal(base_mass, env.base_mass0 * (want["base_mass"] / env.base_mass0))
+    if env.kind == "free":
+        assert torch.equal(env.goal[:n, :2], want["goal"])
+        oq = info.s_qpos + info.obj_qpos
+        assert torch.equal(st[:, [oq[3], oq[6]]], want["obj_quat_wz"])
+    assert torch.equal(env.gen.get_state(), gen.get_state())  # and it drew no more and no fewer numbers
+
+
+def test_numpy_outcomes_equal_the_torch_classification():
+    rng = np.random.default_rng(0)
+    final, disp = rng.uniform(0, 0.5, 400), rng.uniform(0, 0.5, 400)
+    col, tip = rng.random(400) < 0.2, rng.random(400) < 0.2
+    want = outcomes.classify(torch.from_numpy(final), torch.from_numpy(col), torch.from_numpy(tip), torch.from_numpy(disp))
+    assert np.array_equal(outcomes.classify_np(final, col, tip, disp), want.numpy())
+    assert set(want.tolist()) == set(range(5))
