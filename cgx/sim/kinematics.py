@@ -244,8 +244,9 @@ def arm_site_yaw_rows(fk: ArmFK, base: np.ndarray, yaw: np.ndarray, q: np.ndarra
     Why it looks unlike ArmFK.site_position: at N = 256 a numpy op costs about the same for 256 or
     512 numbers, so the chain runs on (2, N) pairs of rows -- each planar rotation's two outputs in
     one op -- and all its angles go through one np.cos and one np.sin call. Every output element is
-    the same expression as in site_position (products and sums in the same order; sign flips are
-    exact), so the values are identical, not merely close.
+    the expression of the one-op-per-row chain (site_position's, in numpy): the same products and
+    sums in the same order, sign flips being exact, so the values are identical to it, not merely
+    close (tests/sim/test_sim_fast_path.py).
     """
     n = yaw.shape[0]
     ang = np.empty((7, n))

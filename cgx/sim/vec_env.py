@@ -10,7 +10,12 @@ How a control step runs (``step``), and why it is fast on a CPU:
    copies. Envs are laid out so every group of structurally identical models is one contiguous
    slice (models in one rollout call must be structurally identical; MuJoCo does not check).
 3. Everything else -- kinematics, observations, rewards, terminations, outcomes, resets -- is
-   batched torch over all envs, on views of the same buffers.
+   batched over all envs in numpy "rows" (each state component one contiguous row of N values),
+   on views of the same buffers: at N = 256 an op costs ~0.4 us in numpy against ~1-3 us in torch,
+   and the step makes a few hundred, so this is most of what the env adds to the physics. Torch
+   runs where numpy would round differently (tanh, exp, sqrt, cos/sin, sums of more than 3 terms):
+   the values are the same as the torch term functions' (tests/sim/test_sim_fast_path.py); the
+   torch (N, 3) attributes the term functions read are built from the rows on first access.
 
 Contract (see cgx/sim/tasks/__init__.py): ``group_names``, ``set_group_weights``,
 ``extras["reward_groups"]`` (N, 3), ``extras["time_outs"]``, ``extras["log"]``, and
@@ -176,6 +181,9 @@ class CgxVecEnv(VecEnv):
             self.point_on_door[self.env_variant == v, : len(o.bodies)] = torch.tensor(o.bodies == "door")
         self.obj_radius = torch.tensor([objects[v].radius for v in self.env_variant.tolist()], dtype=torch.float64)
         self._sl = _state_slices(info)
+        bq0, bv0 = self._sl["base_q"].start, self._sl["base_v"].start
+        self._base_rows = [bq0, bq0 + 1, bq0 + 3, bv0, bv0 + 1, bv0 + 3]
+        self._ep_len_t = self._ep_len_np = None
         self._qvel_slice = slice(info.s_qvel, info.s_qvel + info.nv)
         self._xy_mask = torch.tensor([1.0, 1.0, 0.0], dtype=torch.float64)
         self.target_local = torch.zeros(N, 3, dtype=torch.float64)
@@ -331,7 +339,9 @@ class CgxVecEnv(VecEnv):
             contact[bad_np] = False
             st = np.ascontiguousarray(self.state.T)
         self._contact_np = contact
-        ep_len = self.episode_length_buf.numpy()
+        if self.episode_length_buf is not self._ep_len_t:  # rsl_rl's runner may rebind it
+            self._ep_len_t, self._ep_len_np = self.episode_length_buf, self.episode_length_buf.numpy()
+        ep_len = self._ep_len_np
         ep_len += 1
         self._update_derived(st)
 
@@ -380,8 +390,7 @@ class CgxVecEnv(VecEnv):
         log["Metrics/ee_target_distance"] = float(torch.from_numpy(self._ee_target_distance()).mean())
         self.physics_resets_total += nbad
         finished_np = np.flatnonzero(dones_np & ~bad_np) if any_bad else np.flatnonzero(dones_np)
-        finished = torch.from_numpy(finished_np)
-        extras["episodes"] = self._episode_records(finished)
+        extras["episodes"] = self._episode_records(torch.from_numpy(finished_np)) if finished_np.size else dict(self._empty_records)
         if finished_np.size:
             # each mean as torch takes it of a contiguous 1-D tensor (rows of a contiguous 2-D one
             # reduce the same way), so the logged floats are what per-term torch means gave
@@ -420,11 +429,11 @@ class CgxVecEnv(VecEnv):
         ``st``: the state in rows layout (nstate, N) if the caller has it (reductions over rows are
         cheaper than over the (N, nstate) buffer's columns)."""
         st = np.ascontiguousarray(self.state.T) if st is None else st
-        finite = np.isfinite(st.sum(axis=0))  # a NaN/inf anywhere poisons the sum
-        reset_inside = np.abs(st[0] - (t0 + S.CONTROL_DT)) > 0.5 * S.PHYSICS_DT
         with np.errstate(invalid="ignore"):
-            exploding = ~(np.abs(st[self._qvel_slice]).max(axis=0) < 100.0)
-        return ~finite | reset_inside | exploding
+            ok = np.abs(st[self._qvel_slice]).max(axis=0) < 100.0  # not exploding (False for NaN too)
+        ok &= np.isfinite(st.sum(axis=0))  # a NaN/inf anywhere poisons the sum
+        ok &= np.abs(st[0] - (t0 + S.CONTROL_DT)) <= 0.5 * S.PHYSICS_DT  # no instability reset inside
+        return ~ok
 
     # ------------------------------------------------------------------ derived state
     def _update_derived(self, st: np.ndarray | None = None, with_ee: bool = True) -> None:
@@ -441,9 +450,9 @@ class CgxVecEnv(VecEnv):
         st = np.ascontiguousarray(self.state.T) if st is None else st
         self._cache = {}
         bq, bv = st[sl["base_q"]], st[sl["base_v"]]
-        base = bq[[0, 1, 3]]
+        base_blv = st[self._base_rows]  # base x, y, z and vx, vy, vz in one gather
+        base, blv = base_blv[:3], base_blv[3:]
         yaw = bq[2]
-        blv = bv[[0, 1, 3]]
         q = st[sl["arm_q"]]
         if with_ee:
             ee, cy, sy = arm_site_yaw_rows(self.fk, base, yaw, q)

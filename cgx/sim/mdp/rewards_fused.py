@@ -70,22 +70,22 @@ def _position_tracking(env, std: float = 1.0, relative: bool = False) -> np.ndar
     return 1.0 - th
 
 
-def _ee_contact_tracking(env, std: float = 0.5) -> torch.Tensor:
-    return torch.exp(torch.from_numpy(-env._ee_target_distance() / std))
+def _ee_contact_tracking(env, std: float = 0.5) -> np.ndarray:
+    return torch.exp(torch.from_numpy(-env._ee_target_distance() / std)).numpy()
 
 
-def _action_rate(env, dims: slice | list[int]) -> torch.Tensor:
+def _action_rate(env, dims: slice | list[int]) -> np.ndarray:
     nb = env._np
     d = nb["act"][:, dims] - nb["prev"][:, dims]
-    return torch.from_numpy(d * d).sum(dim=1)  # torch's sum over the same contiguous (N, k) values
+    return torch.from_numpy(d * d).sum(dim=1).numpy()  # torch's sum over the same contiguous (N, k) values
 
 
-def _hook_height(env, min_height: float = 0.15) -> torch.Tensor:
-    return torch.exp(torch.from_numpy(np.maximum(min_height - env._rows["ee"][2], 0.0))) - 1.0
+def _hook_height(env, min_height: float = 0.15) -> np.ndarray:
+    return torch.exp(torch.from_numpy(np.maximum(min_height - env._rows["ee"][2], 0.0))).numpy() - 1.0
 
 
-def _action_limits(env) -> torch.Tensor:
-    return torch.from_numpy(np.maximum(np.abs(env._np["raw"]) - 1.0, 0.0)).sum(dim=1)
+def _action_limits(env) -> np.ndarray:
+    return torch.from_numpy(np.maximum(np.abs(env._np["raw"]) - 1.0, 0.0)).sum(dim=1).numpy()
 
 
 def _failure_termination(env) -> np.ndarray:
@@ -143,8 +143,11 @@ class RewardEvaluator:
             self._plan = [kernel_for(t) for t in terms]
         out = np.empty((len(terms), env.num_envs))
         for i, (k, t) in enumerate(zip(self._plan, terms)):
-            v = k.fn(env, **t.params) if k is not None else t.func(env, **t.params)
-            out[i] = v.detach().cpu().numpy() if isinstance(v, torch.Tensor) else v
+            if k is not None:
+                out[i] = k.fn(env, **t.params)  # numpy (N,)
+            else:
+                v = t.func(env, **t.params)
+                out[i] = v.detach().cpu().numpy() if isinstance(v, torch.Tensor) else v
         return out
 
 
