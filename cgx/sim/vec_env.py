@@ -387,7 +387,8 @@ class CgxVecEnv(VecEnv):
         nbad = int(bad_np.sum()) if any_bad else 0
         log: dict[str, float] = {"Physics/resets": float(nbad)}
         # per-step mean hook-to-contact-target distance: whether exploration brings the hook to the object
-        log["Metrics/ee_target_distance"] = float(torch.from_numpy(self._ee_target_distance()).mean())
+        # (numpy's pairwise mean: within ~1e-16 relative of torch's, which costs a cold torch reduction)
+        log["Metrics/ee_target_distance"] = float(self._ee_target_distance().mean())
         self.physics_resets_total += nbad
         finished_np = np.flatnonzero(dones_np & ~bad_np) if any_bad else np.flatnonzero(dones_np)
         extras["episodes"] = self._episode_records(torch.from_numpy(finished_np)) if finished_np.size else dict(self._empty_records)
