@@ -164,9 +164,13 @@ def _reference_reset(env, n, gen):
     if env.kind == "free":
         yaw = events.uniform(-math.pi, math.pi, n, gen)
         out["obj_quat_wz"] = torch.stack([torch.cos(yaw / 2), torch.sin(yaw / 2)], 1)
-        out["goal"] = events.goals_in_disk(torch.zeros(n, 2, dtype=torch.float64), sp.goal_radius, gen)
+        out["goal"] = gxy = events.goals_in_disk(torch.zeros(n, 2, dtype=torch.float64), sp.goal_radius, gen)
         clearance = env.obj_radius[:n] + sp.robot_clearance
-        bx, by, byaw = events.robot_near_object(n, clearance, gen, sp.robot_spread, sp.robot_yaw_noise, (-math.pi, math.pi))
+        bearing, centre = (-math.pi, math.pi), None
+        if sp.robot_behind_deg is not None:
+            half = math.radians(sp.robot_behind_deg)
+            bearing, centre = (-half, half), torch.atan2(gxy[:, 1], gxy[:, 0]) + math.pi
+        bx, by, byaw = events.robot_near_object(n, clearance, gen, sp.robot_spread, sp.robot_yaw_noise, bearing, centre)
     else:
         fa = torch.atan2(env.door_front[:n, 1], env.door_front[:n, 0])
         clearance = env.obj_radius[:n] + env.door_len[:n] + 0.45
@@ -184,10 +188,12 @@ def _reference_reset(env, n, gen):
     return out
 
 
-@pytest.mark.parametrize("task", ["box_push", "dishwasher_open"])
-def test_reset_samples_exactly_what_the_events_functions_draw(make, task):
-    env = make(task, num_envs=5, seed=4)
-    n = 3
+@pytest.mark.parametrize("task, behind", [("box_push", None), ("box_push", 30.0), ("dishwasher_open", None)])
+def test_reset_samples_exactly_what_the_events_functions_draw(make, task, behind):
+    env = make(task, num_envs=12, seed=4)
+    if behind is not None:
+        env.spec.robot_behind_deg = behind  # robot_start: behind (the goal first, then the robot's bearing)
+    n = 10  # more than a SIMD vector: torch's vectorised and scalar paths round some functions differently
     gen = torch.Generator()
     gen.set_state(env.gen.get_state())
     want = _reference_reset(env, n, gen)
