@@ -63,7 +63,7 @@ def test_fused_reward_kernels_equal_the_term_functions(make, task):
 def test_kernel_defaults_match_the_term_functions():
     for func, k in rewards_fused.KERNELS.items():
         want = {n: p.default for n, p in inspect.signature(func).parameters.items() if n != "env"}
-        got = {n: p.default for n, p in inspect.signature(k.fn).parameters.items() if n != "env"}
+        got = {n: p.default for n, p in inspect.signature(k.fn).parameters.items() if n not in ("env", "slot")}
         assert got == want, func.__name__
 
 
@@ -91,12 +91,12 @@ def test_params_edited_on_a_live_env_are_followed(make):
     _roll(env, 3)
     ev = rewards_fused.RewardEvaluator()
     t = RewardTerm("v", rewards.object_velocity_to_goal, 1.0, "task", {"max_speed": 1.0})
-    a = ev.rows(env, [t])
+    a = ev.rows(env, [t]).copy()  # (the evaluator reuses its buffer)
     t.params["max_speed"] = torch.tensor(0.5)  # a value the kernel does not take: generic path
-    b = ev.rows(env, [t])
+    b = ev.rows(env, [t]).copy()
     assert ev._plan == [None]
     t.params["max_speed"] = 0.5
-    c = ev.rows(env, [t])
+    c = ev.rows(env, [t]).copy()
     assert ev._plan[0] is not None and np.array_equal(b, c)
     assert np.array_equal(c[0], rewards.object_velocity_to_goal(env, max_speed=0.5).numpy())
     assert np.array_equal(a[0], rewards.object_velocity_to_goal(env, max_speed=1.0).numpy())

@@ -40,8 +40,9 @@ def _dims(x: Any) -> bool:
 
 @dataclass(frozen=True)
 class Kernel:
-    """A fused term: ``fn(env, **params)`` (same defaults as the term function) and, per params key,
-    a check of the value types it handles (anything else takes the generic path)."""
+    """A fused term: ``fn(env, slot, **params)`` writes ``func(env, **params)`` into ``slot.row`` (same
+    params defaults as the term function); per params key, a check of the value types it handles
+    (anything else takes the generic path)."""
 
     fn: Callable[..., Any]
     params: dict[str, Callable[[Any], bool]]
@@ -55,44 +56,78 @@ class Kernel:
         return all(k in params for k in self.required)
 
 
-def _velocity_to_goal(env, max_speed: float = 1.0, min_speed: float | None = None) -> np.ndarray:
+class Slot:
+    """Where a kernel writes its term: ``row`` (N,) numpy and ``row_t``, a torch view of it (torch ops
+    write through ``out=``), plus persistent scratch arrays with torch views (``buf``): no tensor is
+    created per step, the torch calls are the few the values need."""
+
+    def __init__(self, row: np.ndarray):
+        self.row, self.row_t = row, torch.from_numpy(row)
+        self._bufs: dict[tuple, tuple[np.ndarray, torch.Tensor]] = {}
+
+    def buf(self, *shape: int) -> tuple[np.ndarray, torch.Tensor]:
+        b = self._bufs.get(shape)
+        if b is None:
+            a = np.empty(shape)
+            b = self._bufs[shape] = (a, torch.from_numpy(a))
+        return b
+
+
+def _velocity_to_goal(env, slot: Slot, max_speed: float = 1.0, min_speed: float | None = None) -> None:
     r = env._rows
     v, e = r["vel"], r["err"]
     dot = v[0] * e[0] + v[1] * e[1] + v[2] * e[2]  # = torch's (N, 3) sum(dim=1): sequential (tested)
     lo = -max_speed if min_speed is None else min_speed
-    return np.minimum(np.maximum(dot / np.maximum(env._goal_distance(), 1e-6), lo), max_speed)
+    np.minimum(np.maximum(dot / np.maximum(env._goal_distance(), 1e-6), lo), max_speed, out=slot.row)
 
 
-def _position_tracking(env, std: float = 1.0, relative: bool = False) -> np.ndarray:
-    th = torch.tanh(torch.from_numpy(env._goal_distance() / std)).numpy()
+def _position_tracking(env, slot: Slot, std: float = 1.0, relative: bool = False) -> None:
+    x, xt = slot.buf(env.num_envs)
+    np.divide(env._goal_distance(), std, out=x)
+    torch.tanh(xt, out=slot.row_t)
     if relative:
-        return torch.tanh(env.goal_dist0 / std).numpy() - th
-    return 1.0 - th
+        np.subtract(torch.tanh(env.goal_dist0 / std).numpy(), slot.row, out=slot.row)
+    else:
+        np.subtract(1.0, slot.row, out=slot.row)
 
 
-def _ee_contact_tracking(env, std: float = 0.5) -> np.ndarray:
-    return torch.exp(torch.from_numpy(-env._ee_target_distance() / std)).numpy()
+def _ee_contact_tracking(env, slot: Slot, std: float = 0.5) -> None:
+    x, xt = slot.buf(env.num_envs)
+    np.divide(np.negative(env._ee_target_distance()), std, out=x)
+    torch.exp(xt, out=slot.row_t)
 
 
-def _action_rate(env, dims: slice | list[int]) -> np.ndarray:
+def _action_rate(env, slot: Slot, dims: slice | list[int]) -> None:
     nb = env._np
-    d = nb["act"][:, dims] - nb["prev"][:, dims]
-    return torch.from_numpy(d * d).sum(dim=1).numpy()  # torch's sum over the same contiguous (N, k) values
+    d = nb["act"][:, dims]
+    x, xt = slot.buf(*d.shape)
+    np.subtract(d, nb["prev"][:, dims], out=x)
+    np.multiply(x, x, out=x)
+    torch.sum(xt, dim=1, out=slot.row_t)  # torch's sum over the same contiguous (N, k) values
 
 
-def _hook_height(env, min_height: float = 0.15) -> np.ndarray:
-    return torch.exp(torch.from_numpy(np.maximum(min_height - env._rows["ee"][2], 0.0))).numpy() - 1.0
+def _hook_height(env, slot: Slot, min_height: float = 0.15) -> None:
+    x, xt = slot.buf(env.num_envs)
+    np.subtract(min_height, env._rows["ee"][2], out=x)
+    np.maximum(x, 0.0, out=x)
+    torch.exp(xt, out=slot.row_t)
+    slot.row -= 1.0
 
 
-def _action_limits(env) -> np.ndarray:
-    return torch.from_numpy(np.maximum(np.abs(env._np["raw"]) - 1.0, 0.0)).sum(dim=1).numpy()
+def _action_limits(env, slot: Slot) -> None:
+    raw = env._np["raw"]
+    x, xt = slot.buf(*raw.shape)
+    np.abs(raw, out=x)
+    x -= 1.0
+    np.maximum(x, 0.0, out=x)
+    torch.sum(xt, dim=1, out=slot.row_t)
 
 
-def _failure_termination(env) -> np.ndarray:
+def _failure_termination(env, slot: Slot) -> None:
     failed = env._contact_np.copy()
     if env.kind == "free" and env.spec.terminate_on_tipover:
         failed |= env._rows["tilt"] > env.spec.max_tilt_deg
-    return failed.astype(np.float64)
+    slot.row[:] = failed
 
 
 KERNELS: dict[Callable, Kernel] = {
@@ -124,6 +159,8 @@ class RewardEvaluator:
     def __init__(self) -> None:
         self._seen: list[tuple[Callable, tuple]] = []
         self._plan: list[Kernel | None] = []
+        self._out = np.empty((0, 0))
+        self._slots: list[Slot] = []
 
     def _unchanged(self, terms: list) -> bool:
         if len(terms) != len(self._seen):
@@ -137,14 +174,19 @@ class RewardEvaluator:
         return True
 
     def rows(self, env, terms: list) -> np.ndarray:
-        """(T, N) float64: row i = ``terms[i].func(env, **terms[i].params)`` (fused where known)."""
+        """(T, N) float64: row i = ``terms[i].func(env, **terms[i].params)`` (fused where known).
+
+        The array is this evaluator's buffer: the next call overwrites it."""
         if not self._unchanged(terms):
             self._seen = [(t.func, tuple(t.params.items())) for t in terms]
             self._plan = [kernel_for(t) for t in terms]
-        out = np.empty((len(terms), env.num_envs))
+        if self._out.shape != (len(terms), env.num_envs):
+            self._out = np.empty((len(terms), env.num_envs))
+            self._slots = [Slot(row) for row in self._out]
+        out = self._out
         for i, (k, t) in enumerate(zip(self._plan, terms)):
             if k is not None:
-                out[i] = k.fn(env, **t.params)  # numpy (N,)
+                k.fn(env, self._slots[i], **t.params)
             else:
                 v = t.func(env, **t.params)
                 out[i] = v.detach().cpu().numpy() if isinstance(v, torch.Tensor) else v
@@ -156,4 +198,4 @@ def reward_terms(env, terms: list) -> torch.Tensor:
 
     ``env`` is a :class:`cgx.sim.vec_env.CgxVecEnv` whose derived rows are up to date (tests use
     this; the env keeps its own :class:`RewardEvaluator`)."""
-    return torch.from_numpy(RewardEvaluator().rows(env, terms).T)
+    return torch.from_numpy(RewardEvaluator().rows(env, terms).T.copy())
