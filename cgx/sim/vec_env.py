@@ -264,6 +264,7 @@ class CgxVecEnv(VecEnv):
         self.obj_body_inertia0 = [m.body_inertia[info.object_bodies].copy() for m in self.models]
         self.mass_bodies = info.object_bodies if self.kind == "free" else np.array([info.door_body])
         self.obj_mass_sum0 = [max(float(m0.sum()), 1e-9) for m0 in self.obj_body_mass0]
+        self._init_model_views()
 
     def _init_door(self, base_models: list[mujoco.MjModel]) -> None:
         """Per-env door geometry at q = 0: hinge anchor/axis, door frame, handle, open-handle goal."""
@@ -407,7 +408,7 @@ class CgxVecEnv(VecEnv):
                 log[f"Episode_Outcome/{name}"] = float(np.float32(c) / e)  # = the float32 mean of oc == k
         extras["log"] = log
         if dones_np.any():
-            self.reset_with(torch.from_numpy(np.flatnonzero(dones_np)))
+            self._reset_with(torch.from_numpy(np.flatnonzero(dones_np)), rows_current=True)
         else:
             self._obs = self._compute_obs()
         rew = groups32 @ self.group_weights
@@ -447,9 +448,35 @@ class CgxVecEnv(VecEnv):
         from these rows on first access in a step (see ``_derived``), so the fused hot path never
         pays for them.
         """
-        sl = self._sl
         st = np.ascontiguousarray(self.state.T) if st is None else st
         self._cache = {}
+        rows, self._yaw_cs_np = self._derive(st, None, with_ee)
+        self._rows = _Rows(self.fk, **rows)
+
+    def _update_derived_at(self, idn: np.ndarray) -> None:
+        """:meth:`_update_derived` for the envs ``idn`` only (after their reset): the other envs'
+        state has not changed since this step's full pass, so only these columns are recomputed and
+        written into the rows. Every derived value is elementwise in the env (the same expression per
+        column, whatever the other columns hold), so the rows are the full pass's values (the
+        sim tests and the 300-step dumps compare them). The hook site is dropped: it is recomputed
+        for all envs if someone asks before the next step (as after a full reset)."""
+        self._cache = {}
+        st = np.ascontiguousarray(self.state[idn].T)
+        sub, (cy, sy) = self._derive(st, idn, with_ee=False)
+        r = self._rows
+        r.pop("ee", None)
+        for key, v in sub.items():
+            if v is not None:
+                r[key][..., idn] = v
+        self._yaw_cs_np[0][idn] = cy
+        self._yaw_cs_np[1][idn] = sy
+
+    def _derive(self, st: np.ndarray, idn: np.ndarray | None, with_ee: bool) -> tuple[dict, tuple]:
+        """The derived rows of the state columns ``st`` (nstate, n): all envs (``idn`` None) or the
+        envs ``idn`` (their per-env constants gathered); returns (rows, (cos yaw, sin yaw))."""
+        sl = self._sl
+        n = st.shape[1]
+        at = (lambda a: a) if idn is None else (lambda a: a[..., idn])  # noqa: E731  per-env constants
         bq, bv = st[sl["base_q"]], st[sl["base_v"]]
         base_blv = st[self._base_rows]  # base x, y, z and vx, vy, vz in one gather
         base, blv = base_blv[:3], base_blv[3:]
@@ -459,15 +486,14 @@ class CgxVecEnv(VecEnv):
             ee, cy, sy = arm_site_yaw_rows(self.fk, base, yaw, q)
         else:  # after a reset only the observations are needed now; the hook when asked for (_Rows)
             ee, cy, sy = None, np.cos(yaw), np.sin(yaw)
-        self._yaw_cs_np = (cy, sy)
         nb = self._np
-        pts = nb["target_local"].T
-        goal = nb["goal"].T
+        pts = at(nb["target_local"].T)
+        goal = at(nb["goal"].T)
         qq = None
         if self.kind == "free":
             pos, quat = st[sl["obj_pos"]], st[sl["obj_quat"]]
             vel = st[sl["obj_linvel"]]
-            v2 = np.empty((3, 2, self.num_envs))  # angular velocity (body frame) and contact point (object frame)
+            v2 = np.empty((3, 2, n))  # angular velocity (body frame) and contact point (object frame)
             v2[:, 0] = st[sl["obj_angvel"]]
             v2[:, 1] = pts
             rot = quat_rotate_rows(quat[:, None], v2)  # both rotated to world in one pass
@@ -481,23 +507,24 @@ class CgxVecEnv(VecEnv):
         else:
             qd, dq = st[sl["door_q"]], st[sl["door_v"]]
             door_q = qd
-            axis, anchor = self._door_np["axis"], self._door_np["anchor"]
+            axis, anchor = at(self._door_np["axis"]), at(self._door_np["anchor"])
             # the handle and the target, rotated about the hinge in one pass
-            swung = rotate_about_parts_rows(self._door_axis2, np.cos(qd), np.sin(qd), self._door_lever, self._door_kxv,
-                                            self._door_kv)
+            swung = rotate_about_parts_rows(at(self._door_axis2), np.cos(qd), np.sin(qd), at(self._door_lever),
+                                            at(self._door_kxv), at(self._door_kv))
             pos = anchor + swung[:, 0]
             ang = axis * dq
             vel = cross_rows(ang, pos - anchor)
             h = qd / 2  # door orientation: the hinge rotation (axis-angle quaternion) times the q = 0 one
-            quat = quat_mul_const_rows(np.cos(h), axis * np.sin(h), self._door_quat0_terms)
-            tilt = np.zeros(self.num_envs)
+            quat = quat_mul_const_rows(np.cos(h), axis * np.sin(h), at(self._door_quat0_terms))
+            tilt = np.zeros(n)
             pw = anchor + swung[:, 1]
-            target = np.where(nb["target_on_door"][None], pw, pts)  # casing frame = world
+            target = np.where(at(nb["target_on_door"])[None], pw, pts)  # casing frame = world
             err = goal - pos
-        self._rows = _Rows(self.fk, base=base, yaw=yaw, blv=blv, yaw_rate=bv[2], q=q, dq=st[sl["arm_v"]], pos=pos, quat=quat,
-                           vel=vel, ang=ang, tilt=tilt, target=target, err=err, door_q=door_q, qq=qq)
+        rows = dict(base=base, yaw=yaw, blv=blv, yaw_rate=bv[2], q=q, dq=st[sl["arm_v"]], pos=pos, quat=quat,
+                    vel=vel, ang=ang, tilt=tilt, target=target, err=err, door_q=door_q, qq=qq)
         if ee is not None:
-            self._rows["ee"] = ee
+            rows["ee"] = ee
+        return rows, (cy, sy)
 
     def _derived(self, key: str) -> torch.Tensor:
         """Torch view of the derived row ``key`` this step: (N, 3) contiguous for vectors, (N,) for scalars."""
@@ -641,6 +668,14 @@ class CgxVecEnv(VecEnv):
         and atan2. The writes go through numpy views of the buffers (a torch advanced-index write
         costs ~8 us): a reset step stays cheap.
         """
+        return self._reset_with(env_ids, goals=goals, robot_pose=robot_pose, object_yaw=object_yaw, arm_q=arm_q,
+                                contact_index=contact_index, friction=friction, mass=mass)
+
+    def _reset_with(self, env_ids: torch.Tensor | None = None, *, goals: Any = None, robot_pose: Any = None,
+                    object_yaw: Any = None, arm_q: Any = None, contact_index: Any = None, friction: Any = None,
+                    mass: Any = None, rows_current: bool = False) -> TensorDict:
+        """:meth:`reset_with`; ``rows_current``: the derived rows hold every env's current state (as
+        in ``step``, right after its derived pass), so only the reset envs' columns are recomputed."""
         ids = torch.arange(self.num_envs) if env_ids is None else torch.as_tensor(env_ids, dtype=torch.long).reshape(-1)
         n = ids.numel()
         if n == 0:
@@ -763,7 +798,10 @@ class CgxVecEnv(VecEnv):
             nb[k][idn] = False
         self._contact_np[idn] = False
         nb["first_entry"][idn] = math.nan
-        self._update_derived(with_ee=False)  # the hook position is computed if someone asks for it
+        if n == self.num_envs or not rows_current:
+            self._update_derived(with_ee=False)  # the hook position is computed if someone asks for it
+        else:  # only the reset envs' state changed since this step's derived pass
+            self._update_derived_at(idn)
         r = self._rows
         nb["obj_start"][idn] = r["pos"][:, idn].T
         nb["goal_dist0"][idn] = norm_rows(r["err"][:, idn])
@@ -774,21 +812,45 @@ class CgxVecEnv(VecEnv):
         """Mass and friction randomisation on the reset envs' own model copies.
 
         The one per-env loop outside MuJoCo: each env's MjModel is a separate C struct, so the writes
-        cannot be batched. It runs once per *reset* env (3 small array writes), not per step.
+        cannot be batched. The values are computed for all reset envs at once (the same IEEE products
+        and quotients as per env); the loop only copies each env's rows into numpy views of its model
+        made once (``_init_model_views``: an MjModel attribute access builds a new array each time),
+        one write each for friction, masses and inertias.
         """
+        s = base_mass / self.base_mass0
+        base_m = self.base_mass0 * s  # (n,)
+        base_i = self.base_inertia0 * s[:, None]  # (n, 3)
+        if self.kind == "free":
+            scale = mass / self._obj_mass_sum0_np[ids]
+            masses = np.concatenate([self._obj_body_mass0_np[ids] * scale[:, None], base_m[:, None]], axis=1)
+            inertias = np.concatenate([self._obj_body_inertia0_np[ids] * scale[:, None, None], base_i[:, None]], axis=1)
+        else:
+            masses, inertias = base_m[:, None], base_i[:, None]
+        fr_i, m_i, i_i = self._model_index
+        views = self._model_views
+        for k, i in enumerate(ids.tolist()):
+            fv, mv, iv = views[i]
+            fv[fr_i] = friction[k]
+            mv[m_i] = masses[k]
+            iv[i_i] = inertias[k]
+
+    def _init_model_views(self) -> None:
+        """Per env, numpy views of its model's geom friction (sliding column), body masses and body
+        inertias, and the indices ``_write_models`` writes (a slice where they are contiguous)."""
         info = self.info
-        mb, geoms, bb = self.mass_bodies, info.object_geoms, info.base_body
-        free = self.kind == "free"
-        for i, f, ms, bm in zip(ids.tolist(), friction.tolist(), mass.tolist(), base_mass.tolist()):
-            m = self.models[i]
-            m.geom_friction[geoms, 0] = f
-            if free:
-                scale = ms / self.obj_mass_sum0[i]
-                m.body_mass[mb] = self.obj_body_mass0[i] * scale
-                m.body_inertia[mb] = self.obj_body_inertia0[i] * scale
-            s = bm / self.base_mass0
-            m.body_mass[bb] = self.base_mass0 * s
-            m.body_inertia[bb] = self.base_inertia0 * s
+        bodies = list(self.mass_bodies) + [info.base_body] if self.kind == "free" else [info.base_body]
+
+        def index(idx):
+            idx = [int(i) for i in idx]
+            if idx == list(range(idx[0], idx[0] + len(idx))):
+                return slice(idx[0], idx[0] + len(idx))
+            return np.asarray(idx)
+
+        self._model_index = (index(info.object_geoms), index(bodies), index(bodies))
+        self._model_views = [(m.geom_friction[:, 0], m.body_mass, m.body_inertia) for m in self.models]
+        self._obj_mass_sum0_np = np.asarray(self.obj_mass_sum0)
+        self._obj_body_mass0_np = np.stack(self.obj_body_mass0)
+        self._obj_body_inertia0_np = np.stack(self.obj_body_inertia0)
 
     # ------------------------------------------------------------------ benchmarking
     def raw_rollout_seconds(self, steps: int) -> float:

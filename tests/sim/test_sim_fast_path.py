@@ -220,3 +220,50 @@ def test_numpy_outcomes_equal_the_torch_classification():
     want = outcomes.classify(torch.from_numpy(final), torch.from_numpy(col), torch.from_numpy(tip), torch.from_numpy(disp))
     assert np.array_equal(outcomes.classify_np(final, col, tip, disp), want.numpy())
     assert set(want.tolist()) == set(range(5))
+
+
+@pytest.mark.parametrize("task", ["box_push", "chair_transport", "dishwasher_open"])
+def test_reset_steps_recompute_only_the_reset_columns_exactly(make, task):
+    """A step's resets recompute the derived rows for the reset envs only (_update_derived_at): the
+    rows, the yaw cos/sin and the observations equal a full derived pass over the new state."""
+    env = make(task, num_envs=12, seed=5, episode_length_s=0.2)
+    env.episode_length_buf[:] = torch.arange(12) % env.max_episode_length  # a few envs reset each step
+    partial = 0
+    g = torch.Generator().manual_seed(2)
+    for _ in range(25):
+        _, _, dones, _ = env.step(torch.rand(12, 10, generator=g) * 2 - 1)
+        partial += 0 < int(dones.sum()) < 12
+        rows, cs, obs = dict(env._rows), tuple(c.copy() for c in env._yaw_cs_np), env.get_observations()["critic"].clone()
+        env._update_derived(with_ee=False)
+        for k, v in env._rows.items():
+            assert (v is None and rows[k] is None) or np.array_equal(rows[k], v), k
+        if dones.any():  # the hook is dropped, to be recomputed for all envs when asked for
+            assert "ee" not in rows
+        assert all(np.array_equal(a, b) for a, b in zip(cs, env._yaw_cs_np))
+        assert torch.equal(obs, env._compute_obs()["critic"])
+    assert partial >= 10
+
+
+def test_model_writes_equal_the_per_env_formula(make):
+    """_write_models (values batched, views cached) writes what the per-env formula gives, into
+    every reset env's own model and no other."""
+    env = make("box_push", num_envs=6, seed=1)
+    info, mb, bb = env.info, env.mass_bodies, env.info.base_body
+    before = [(m.geom_friction.copy(), m.body_mass.copy(), m.body_inertia.copy()) for m in env.models]
+    ids = np.array([4, 1])
+    fr, ms, bm = np.array([0.3, 1.1]), np.array([2.5, 3.7]), np.array([20.0, 27.5])
+    env._write_models(ids, fr, ms, bm)
+    for i, m in enumerate(env.models):
+        if i not in ids:
+            assert np.array_equal(m.geom_friction, before[i][0]) and np.array_equal(m.body_mass, before[i][1])
+            continue
+        k = int(np.flatnonzero(ids == i)[0])
+        want_f = before[i][0].copy()
+        want_f[info.object_geoms, 0] = fr[k]
+        scale, s = ms[k] / env.obj_mass_sum0[i], bm[k] / env.base_mass0
+        want_m, want_i = before[i][1].copy(), before[i][2].copy()
+        want_m[mb], want_i[mb] = env.obj_body_mass0[i] * scale, env.obj_body_inertia0[i] * scale
+        want_m[bb], want_i[bb] = env.base_mass0 * s, env.base_inertia0 * s
+        assert np.array_equal(m.geom_friction, want_f)
+        assert np.array_equal(m.body_mass, want_m) and np.array_equal(m.body_inertia, want_i)
+        assert math.isclose(float(m.body_mass[mb].sum()), ms[k])
