@@ -236,7 +236,7 @@ class CgxVecEnv(VecEnv):
                     "limit_frac_sum": self.limit_frac_sum.numpy(), "default_states": self.default_states.numpy(),
                     "points": self.points.numpy(), "npoints": self.npoints.numpy(),
                     "point_on_door": self.point_on_door.numpy(), "obj_radius": self.obj_radius.numpy()}
-        self._group_masks = [self.term_groups == g for g in range(len(GROUP_NAMES))]
+        self._group_index = [torch.nonzero(self.term_groups == g).reshape(-1) for g in range(len(GROUP_NAMES))]
         margin = 0.1 * (self.arm_range[:, 1] - self.arm_range[:, 0])  # joint_limit_fraction's bounds, as rows
         self._near_lo = (self.arm_range[:, 0] + margin).numpy()[:, None]
         self._near_hi = (self.arm_range[:, 1] - margin).numpy()[:, None]
@@ -395,12 +395,21 @@ class CgxVecEnv(VecEnv):
         extras["episodes"] = self._episode_records(torch.from_numpy(finished_np)) if finished_np.size else dict(self._empty_records)
         if finished_np.size:
             # each mean as torch takes it of a contiguous 1-D tensor (rows of a contiguous 2-D one
-            # reduce the same way), so the logged floats are what per-term torch means gave
-            sums = torch.from_numpy(nb["ep_sums"][finished_np])  # (E, T)
-            for name, v in zip(self.term_names, sums.T.contiguous().mean(dim=1).tolist()):
+            # reduce the same way), so the logged floats are what per-term torch means gave; the
+            # T term rows and the 3 group rows are one (T + 3, E) tensor, one mean call. A group's
+            # episode sums: torch's sum over the group's term columns gathered into one contiguous
+            # (E, k) tensor (index_select: the tensor a boolean column mask gives, without its nonzero)
+            sums_np = nb["ep_sums"][finished_np]  # (E, T), a copy
+            sums = torch.from_numpy(sums_np)
+            T = sums_np.shape[1]
+            rows = np.empty((T + len(GROUP_NAMES), finished_np.size))
+            rows[:T] = sums_np.T
+            for g, idx in enumerate(self._group_index):
+                rows[T + g] = torch.index_select(sums, 1, idx).sum(1).numpy()
+            means = torch.from_numpy(rows).mean(dim=1).tolist()
+            for name, v in zip(self.term_names, means[:T]):
                 log[f"Episode_Reward/{name}"] = v
-            group_means = torch.stack([sums[:, m].sum(1) for m in self._group_masks]).mean(dim=1).tolist()
-            for gname, v in zip(GROUP_NAMES, group_means):
+            for gname, v in zip(GROUP_NAMES, means[T:]):
                 log[f"Episode_Group/{gname}"] = v
             counts = np.bincount(extras["episodes"]["outcome"].numpy(), minlength=len(OUTCOMES))
             e = np.float32(finished_np.size)
