@@ -184,6 +184,13 @@ class CgxVecEnv(VecEnv):
         bq0, bv0 = self._sl["base_q"].start, self._sl["base_v"].start
         self._base_rows = [bq0, bq0 + 1, bq0 + 3, bv0, bv0 + 1, bv0 + 3]
         self._ep_len_t = self._ep_len_np = None
+        qp0 = info.s_qpos  # state columns a reset writes, as ints / an index array (made once)
+        self._reset_ix = {"base_xy_yaw": [int(qp0 + i) for i in info.base_qpos[:3]]}
+        if self.kind == "free":
+            self._reset_ix.update(obj_xy_qxy=qp0 + info.obj_qpos[[0, 1, 4, 5]], obj_qw=int(qp0 + info.obj_qpos[3]),
+                                  obj_qz=int(qp0 + info.obj_qpos[6]))
+        else:
+            self._reset_ix["door_q"] = int(qp0 + info.obj_qpos[0])
         self._qvel_slice = slice(info.s_qvel, info.s_qvel + info.nv)
         self._xy_mask = torch.tensor([1.0, 1.0, 0.0], dtype=torch.float64)
         self.target_local = torch.zeros(N, 3, dtype=torch.float64)
@@ -703,7 +710,6 @@ class CgxVecEnv(VecEnv):
                                     "contact": n * (contact_index is None), "friction": n * (friction is None),
                                     "mass": n * (mass is None), "base_mass": n})
         st = nb["default_states"][idn]  # a copy (advanced index)
-        qp0 = info.s_qpos
         # angles whose cos/sin this reset needs, gathered for one torch.cos and one torch.sin call
         # (torch's cos/sin give each element the same value whatever else is in the tensor)
         angles: list[np.ndarray] = []
@@ -746,15 +752,16 @@ class CgxVecEnv(VecEnv):
             c2, s2 = events.cos_sin(angles)
             c, s = (c2, s2) if bearing_centre is None else (c + c2, s + s2)  # lists: [yaw/2, goal angle,] bear, ryaw
         if free:
-            st[:, qp0 + info.obj_qpos[[0, 1, 4, 5]]] = 0.0
-            st[:, qp0 + info.obj_qpos[3]] = c[0]
-            st[:, qp0 + info.obj_qpos[6]] = s[0]
+            ix = self._reset_ix
+            st[:, ix["obj_xy_qxy"]] = 0.0
+            st[:, ix["obj_qw"]] = c[0]
+            st[:, ix["obj_qz"]] = s[0]
             if goals is None and bearing_centre is None:
                 gxy = np.stack([0.0 + gr * c[1], 0.0 + gr * s[1]], axis=1)  # centre (0, 0) + ...
             nb["goal"][idn, :2] = gxy
             nb["goal"][idn, 2] = 0.0
         else:
-            st[:, qp0 + info.obj_qpos[0]] = 0.0
+            st[:, self._reset_ix["door_q"]] = 0.0
             nb["goal"][idn] = self.door_goal.numpy()[idn]
         # robot
         if robot_pose is not None:
@@ -769,14 +776,14 @@ class CgxVecEnv(VecEnv):
                 y = byaw + fa
                 byaw = torch.atan2(torch.sin(y), torch.cos(y))
             byaw = byaw.numpy()
-        b = qp0 + info.base_qpos
+        b = self._reset_ix["base_xy_yaw"]
         st[:, b[0]], st[:, b[1]], st[:, b[2]] = bx, by, byaw
         if arm_q is not None:
             q = f64(arm_q).reshape(n, 6)
         else:
             q = self._arm_q_default_np + sp.arm_noise * (2 * u["arm"].reshape(n, 6) - 1)
         q = np.maximum(np.minimum(q, self._arm_hi_np), self._arm_lo_np)
-        st[:, qp0 + info.arm_qpos] = q
+        st[:, self._sl["arm_q"]] = q  # the arm's qpos columns (a contiguous run: _state_slices checks)
         # arm actuators are position servos on ctrl; base filter states start at rest
         self.state[idn] = st
         # exploration target and physics randomisation
