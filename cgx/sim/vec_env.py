@@ -133,6 +133,8 @@ class CgxVecEnv(VecEnv):
             raise ValueError("all objects of a task must share the joint layout (free or door)")
         self.info = info = infos[0]
         self.kind = info.kind
+        if len({tuple(i.object_bodies) for i in infos}) != 1:
+            raise ValueError("all objects of a task must have the same object bodies (mass randomisation)")
         counts = np.full(len(objects), N // len(objects))
         extra = torch.randperm(len(objects), generator=self.gen)[: N % len(objects)].numpy()
         counts[extra] += 1
@@ -140,6 +142,7 @@ class CgxVecEnv(VecEnv):
         order = sorted(range(len(objects)), key=lambda v: (sigs.index(infos[v].signature), v))
         self.env_variant = torch.tensor(np.repeat(order, counts[order]), dtype=torch.long)
         self.models = [copy.deepcopy(base_models[v]) for v in self.env_variant.tolist()]
+        self._variant_models = base_models
         self.groups: list[tuple[int, int, list, list]] = []
         nthread = max(1, int(sim_threads))
         start = 0
@@ -842,10 +845,10 @@ class CgxVecEnv(VecEnv):
             inertias = np.concatenate([self._obj_body_inertia0_np[ids] * scale[:, None, None], base_i[:, None]], axis=1)
         else:
             masses, inertias = base_m[:, None], base_i[:, None]
-        fr_i, m_i, i_i = self._model_index
+        _, m_i, i_i = self._model_index
         views = self._model_views
         for k, i in enumerate(ids.tolist()):
-            fv, mv, iv = views[i]
+            fv, mv, iv, fr_i = views[i]
             fv[fr_i] = friction[k]
             mv[m_i] = masses[k]
             iv[i_i] = inertias[k]
@@ -862,8 +865,11 @@ class CgxVecEnv(VecEnv):
                 return slice(idx[0], idx[0] + len(idx))
             return np.asarray(idx)
 
-        self._model_index = (index(info.object_geoms), index(bodies), index(bodies))
-        self._model_views = [(m.geom_friction[:, 0], m.body_mass, m.body_inertia) for m in self.models]
+        self._model_index = (None, index(bodies), index(bodies))
+        # friction goes on each env's own object geoms: variants differ in their number of parts
+        geoms = [index(S.scene_info(base).object_geoms) for base in self._variant_models]
+        self._model_views = [(m.geom_friction[:, 0], m.body_mass, m.body_inertia, geoms[v])
+                             for m, v in zip(self.models, self.env_variant.tolist())]
         self._obj_mass_sum0_np = np.asarray(self.obj_mass_sum0)
         self._obj_body_mass0_np = np.stack(self.obj_body_mass0)
         self._obj_body_inertia0_np = np.stack(self.obj_body_inertia0)

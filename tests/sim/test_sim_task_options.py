@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import math
 
+import numpy as np
 import pytest
 import torch
 
@@ -71,3 +72,20 @@ def test_bad_task_options_name_the_key(key, value, needle):
     raw["tasks"]["box_push"][key] = value
     with pytest.raises(ConfigError, match=needle.replace(".", r"\.")):
         from_raw(raw, "experiments.yaml")
+
+
+def test_friction_reaches_every_part_of_every_chair_variant_and_nothing_else(make):
+    """Variants differ in their number of parts: each env's own object geoms get the friction."""
+    from cgx.sim import scene as S
+
+    env = make("chair_transport", num_envs=8)
+    parts = {len(S.scene_info(m).object_geoms) for m in env._variant_models}
+    assert len(parts) > 1  # the small test set mixes chairs with different numbers of parts
+    fr = torch.linspace(0.25, 0.55, 8, dtype=torch.float64)
+    env.reset_with(None, friction=fr)
+    for i, m in enumerate(env.models):
+        base = env._variant_models[int(env.env_variant[i])]
+        obj = S.scene_info(base).object_geoms
+        others = np.setdiff1d(np.arange(m.ngeom), obj)
+        assert np.allclose(m.geom_friction[obj, 0], float(fr[i]))
+        assert np.array_equal(m.geom_friction[others], base.geom_friction[others])
