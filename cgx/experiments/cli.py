@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import shutil
 from pathlib import Path
-from typing import Optional
+from typing import List, Optional
 
 import typer
 
@@ -335,13 +335,15 @@ def register(app: typer.Typer) -> None:
         ctx: typer.Context,
         csv: Path = typer.Option(..., "--csv", help="Folder for runs.csv, metrics.csv, episodes.csv."),
         db: Optional[Path] = typer.Option(None, "--db", help="Results store (default: paths.db)."),
+        table: Optional[List[str]] = typer.Option(None, "--table", help="Only this table: runs, metrics or episodes "
+                                                  "(repeatable; default: all three; metrics is the big one)."),
     ) -> None:
         """Export the store's tables as CSV."""
 
         @user_errors
         def _do():
             with _existing_store(ctx, db) as store:
-                for p in store.export_csv(csv):
+                for p in store.export_csv(csv, table):
                     console.print(str(p), highlight=False, soft_wrap=True)
 
         _do()

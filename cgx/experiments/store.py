@@ -37,6 +37,8 @@ from typing import Any, Iterable, Iterator
 
 import sqlite_utils
 
+from cgx.errors import CgxError
+
 STATUSES = ("pending", "running", "finished", "failed")
 
 _SCHEMA = [
@@ -371,15 +373,22 @@ class Store:
                         df[col] = extras[col]
         return df
 
-    def export_csv(self, out_dir: str | Path) -> list[Path]:
-        """Write runs.csv, metrics.csv and episodes.csv (the raw tables) into ``out_dir``."""
+    EXPORT_TABLES = {"runs": "id", "metrics": 'run_id, "update", name',
+                     "episodes": "run_id, checkpoint, deterministic, episode"}
+
+    def export_csv(self, out_dir: str | Path, tables: list[str] | None = None) -> list[Path]:
+        """Write the raw tables (default all: runs.csv, metrics.csv, episodes.csv) into ``out_dir``."""
         import pandas as pd
 
+        tables = list(tables or self.EXPORT_TABLES)
+        unknown = [t for t in tables if t not in self.EXPORT_TABLES]
+        if unknown:
+            raise CgxError(f"--table {unknown[0]!r}: no such table (known: {', '.join(self.EXPORT_TABLES)})")
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         paths = []
-        for table, order in (("runs", "id"), ("metrics", 'run_id, "update", name'),
-                             ("episodes", "run_id, checkpoint, deterministic, episode")):
+        for table in tables:
+            order = self.EXPORT_TABLES[table]
             df = pd.read_sql_query(f"SELECT * FROM {table} ORDER BY {order}", self.db.conn)
             path = out / f"{table}.csv"
             tmp = path.with_suffix(".csv.tmp")

@@ -6,6 +6,7 @@ import multiprocessing as mp
 import sqlite3
 
 import pytest
+from cgx.errors import CgxError
 
 from cgx.experiments.store import Store
 
@@ -116,3 +117,14 @@ def test_csv_export_writes_the_three_tables(tmp_path):
     assert [p.name for p in paths] == ["runs.csv", "metrics.csv", "episodes.csv"]
     assert "config_hash" in paths[0].read_text().splitlines()[0]
     assert len(paths[1].read_text().splitlines()) == 2
+
+
+def test_csv_export_of_chosen_tables_and_a_bad_name(tmp_path):
+    with Store(tmp_path / "r.sqlite") as s:
+        rid, _ = s.register_run(**RUN)
+        paths = s.export_csv(tmp_path / "csv", ["runs", "episodes"])
+        assert [p.name for p in paths] == ["runs.csv", "episodes.csv"]
+        assert not (tmp_path / "csv" / "metrics.csv").exists()
+        with pytest.raises(CgxError, match="--table 'metric'"):
+            s.export_csv(tmp_path / "csv2", ["metric"])
+    assert not (tmp_path / "csv2").exists()  # nothing half-written
