@@ -142,7 +142,7 @@ class CgxVecEnv(VecEnv):
         order = sorted(range(len(objects)), key=lambda v: (sigs.index(infos[v].signature), v))
         self.env_variant = torch.tensor(np.repeat(order, counts[order]), dtype=torch.long)
         self.models = [copy.deepcopy(base_models[v]) for v in self.env_variant.tolist()]
-        self._variant_models = base_models
+        self._variant_models, self._variant_infos = base_models, infos
         self.groups: list[tuple[int, int, list, list]] = []
         nthread = max(1, int(sim_threads))
         start = 0
@@ -845,7 +845,7 @@ class CgxVecEnv(VecEnv):
             inertias = np.concatenate([self._obj_body_inertia0_np[ids] * scale[:, None, None], base_i[:, None]], axis=1)
         else:
             masses, inertias = base_m[:, None], base_i[:, None]
-        _, m_i, i_i = self._model_index
+        m_i, i_i = self._model_index
         views = self._model_views
         for k, i in enumerate(ids.tolist()):
             fv, mv, iv, fr_i = views[i]
@@ -865,9 +865,9 @@ class CgxVecEnv(VecEnv):
                 return slice(idx[0], idx[0] + len(idx))
             return np.asarray(idx)
 
-        self._model_index = (None, index(bodies), index(bodies))
+        self._model_index = (index(bodies), index(bodies))
         # friction goes on each env's own object geoms: variants differ in their number of parts
-        geoms = [index(S.scene_info(base).object_geoms) for base in self._variant_models]
+        geoms = [index(i.object_geoms) for i in self._variant_infos]
         self._model_views = [(m.geom_friction[:, 0], m.body_mass, m.body_inertia, geoms[v])
                              for m, v in zip(self.models, self.env_variant.tolist())]
         self._obj_mass_sum0_np = np.asarray(self.obj_mass_sum0)
