@@ -69,6 +69,15 @@ tasks:
 
 methods: [ppo, ppo+ws, mc, mc+ws, mc+ws-noexp]
 
+# The reward-group weights every method's schedule is built from (the paper's, Table I). The method
+# decides the shape: ppo and mc keep `initial` throughout; ppo+ws, mc+ws and mc+ws-noexp go linearly
+# from `initial` to `final` over `window` (fractions of the run; null: 1/3 to 2/3, the paper's
+# 5k..10k of 15k updates). An ablation may change them for every method at once (exploration-led).
+weights:
+  initial: {task: 0.75, exploration: 0.10, regularisation: 0.15}
+  final: {task: 0.75, exploration: 0.01, regularisation: 0.24}
+  window: null
+
 profiles:
   paper:                        # the paper's settings (GPU scale)
     num_envs: 4096
@@ -121,6 +130,7 @@ ablations:
   # The paper's own questions, each a variant of a method (a run's identity includes its variant:
   # runs/<task>/<method>/<variant>/seed<k>, and the `variant` column in the store).
   # `cgx run --ablation NAME`; `cgx run --set KEY=a,b,c` makes ad-hoc variants the same way.
+  # `method` may be a list: the variant of each of those methods (runs/<task>/<method>/<name>/seed<k>).
   # Keys under `method.` go to the learner's train cfg (cgx.rl.methods.build_train_cfg overrides).
   # Contact-candidate variants use their own asset folder (cgx run builds it when missing).
   # The paper's 25 candidates is plain mc+ws: compare contacts-5 / contacts-100 against it.

@@ -157,7 +157,8 @@ class TaskConfig:
 class ProfileConfig:
     """Budgets, sizes and the learner settings the paper leaves open (init, terminal bootstrap).
 
-    A profile never changes a method's defining parts: its groups, critics and weight schedules."""
+    A profile never changes a method's defining parts: its groups, critics and the shape of its
+    weight schedule (the numbers are experiments.yaml's ``weights:``)."""
 
     num_envs: int = 256
     num_steps_per_env: int = 24
@@ -181,6 +182,21 @@ class ProfileConfig:
 
 
 @dataclass
+class WeightsConfig:
+    """The reward-group weights every method's schedule is built from (cgx.rl.methods.method_schedules).
+
+    ``null`` keeps the paper's numbers (task 0.75; exploration 0.10 -> 0.01; regularisation
+    0.15 -> 0.24; window 1/3 -> 2/3 of the run). A mapping may name only some groups: the others keep
+    the paper's weight. The fixed-weight methods (ppo, mc) use ``initial`` throughout; the scheduled
+    ones (ppo+ws, mc+ws, mc+ws-noexp) go linearly from ``initial`` to ``final`` over ``window``
+    (fractions of the run's own updates); mc+ws-noexp drops the exploration group."""
+
+    initial: dict[str, float] | None = None
+    final: dict[str, float] | None = None
+    window: Range | None = None
+
+
+@dataclass
 class EvaluationConfig:
     """How runs are evaluated. The number of episodes is a budget, so it lives in the profile
     (``profiles.<name>.eval_episodes``); ``cgx eval --episodes`` overrides it."""
@@ -198,12 +214,18 @@ class PathsConfig:
 
 @dataclass
 class AblationConfig:
-    """A named variant: a method preset plus overrides (dotted keys, as with ``--set``)."""
+    """A named variant: a method preset (or a list of them) plus overrides (dotted keys, as with ``--set``).
 
-    method: str
+    With a list, ``cgx run --ablation NAME`` runs the variant of every method in it."""
+
+    method: str | list[str]
     set: dict[str, Any] = field(default_factory=dict)
     description: str = ""
     tasks: list[str] = field(default_factory=list)  # the tasks it applies to (empty: any)
+
+    @property
+    def methods(self) -> list[str]:
+        return [self.method] if isinstance(self.method, str) else list(self.method)
 
 
 @dataclass
@@ -215,6 +237,7 @@ class Config:
     profile: str = "cpu"
     seeds: int = 5
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
+    weights: WeightsConfig = field(default_factory=WeightsConfig)
     paths: PathsConfig = field(default_factory=PathsConfig)
     ablations: dict[str, AblationConfig] = field(default_factory=dict)
     source: str = field(default=DEFAULT_CONFIG, metadata={"internal": True})
@@ -342,6 +365,18 @@ def _validate(cfg: Config) -> None:
             _check(gname in ("task", "exploration", "regularisation"), f,
                    f"profiles.{name}.terminal_bootstrap_groups[{i}]", gname,
                    "not a reward group (task, exploration, regularisation)")
+    groups = ("task", "exploration", "regularisation")
+    for which in ("initial", "final"):
+        for gname, w in (getattr(cfg.weights, which) or {}).items():
+            _check(gname in groups, f, f"weights.{which}.{gname}", w, f"not a reward group ({', '.join(groups)})")
+            _check(w >= 0, f, f"weights.{which}.{gname}", w, "a group weight must be >= 0")
+    if cfg.weights.window is not None:
+        lo, hi = cfg.weights.window
+        _check(0 <= lo and hi <= 1, f, "weights.window", list(cfg.weights.window),
+               "the window is [start, end] as fractions of the run, within [0, 1]")
+    for name, ab in cfg.ablations.items():
+        _check(isinstance(ab.method, str) or len(ab.method) >= 1, f, f"ablations.{name}.method", ab.method,
+               "name a method or a non-empty list of methods")
     known_sets = {_yaml_key(x.name) for x in dataclasses.fields(AssetSetsConfig)}
     for name, t in cfg.tasks.items():
         for i, s in enumerate(t.sets):

@@ -20,6 +20,8 @@ def test_shipped_config_is_valid_and_holds_paper_numbers():
     assert cfg.assets.contacts.count == 25
     assert set(cfg.profiles) >= {"paper", "cpu", "smoke"}
     assert cfg.profiles["paper"].num_envs == 4096 and cfg.profiles["paper"].network == "lstm"
+    assert cfg.weights.initial == {"task": 0.75, "exploration": 0.10, "regularisation": 0.15}
+    assert cfg.weights.final == {"task": 0.75, "exploration": 0.01, "regularisation": 0.24}
 
 
 def _write(tmp_path, text):
@@ -38,6 +40,10 @@ def _write(tmp_path, text):
         ("profiles: {cpu: {}}\nprofile: gpu\n", "profile", "no such profile"),
         ("profiles: {cpu: {}}\nassets: {sets: {boxes: {mass: [4, 2]}}}\n", "assets.sets.boxes.mass", "lower bound"),
         ("profiles: {cpu: {}}\ntasks: {t: {sets: [sofas]}}\n", "tasks.t.sets[0]", "no such asset set"),
+        ("profiles: {cpu: {}}\nweights: {initial: {explore: 0.5}}\n", "weights.initial.explore", "not a reward group"),
+        ("profiles: {cpu: {}}\nweights: {final: {task: -1}}\n", "weights.final.task", ">= 0"),
+        ("profiles: {cpu: {}}\nweights: {window: [0.5, 1.5]}\n", "weights.window", "fractions"),
+        ("profiles: {cpu: {}}\nablations: {a: {method: []}}\n", "ablations.a.method", "non-empty list"),
     ],
 )
 def test_bad_values_name_file_key_and_value(tmp_path, text, key, fragment):

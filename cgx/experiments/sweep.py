@@ -9,6 +9,10 @@ Override keys are config keys (``assets.contacts.count``), validated exactly lik
 or learner keys under ``method.`` (``method.advantage_mix=raw``, ``method.algorithm.group_schedules...``), which are handed, prefix
 dropped, to ``cgx.rl.methods.build_train_cfg(method, profile, overrides)``.
 
+An ablation's ``method`` may be a list: the same overrides on each of those methods (``weights.*``
+keys change the group weights every method's schedule is built from, so one ablation can move all
+five methods to other weights and keep each method's shape).
+
 Everything here is validated before anything is written: a bad value is a one-line ConfigError.
 """
 
@@ -111,15 +115,15 @@ def known_methods(cfg_methods: list[str]) -> list[str]:
     return list(PRESETS)
 
 
-def default_build_train_cfg(method: str, profile: Any, overrides: dict) -> dict:
+def default_build_train_cfg(method: str, profile: Any, overrides: dict, weights: Any = None) -> dict:
     from cgx.rl.methods import build_train_cfg
 
-    return build_train_cfg(method, profile, overrides or None)
+    return build_train_cfg(method, profile, overrides or None, weights)
 
 
 def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: list[str] | None,
               ablations: list[str] | None, seeds: list[int], profile: str | None, grid: list[str],
-              runs_root: str | Path, build_train_cfg: Callable[[str, Any, dict], dict] | None = None,
+              runs_root: str | Path, build_train_cfg: Callable[..., dict] | None = None,
               known_tasks: list[str] | None = None) -> list[RunSpec]:
     """Expand the selection into validated, hashed RunSpecs (nothing is written)."""
     from cgx.sim.tasks import TASKS
@@ -141,7 +145,7 @@ def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: 
             known = ", ".join(base.ablations) or "none defined"
             raise CgxError(f"unknown ablation {a!r} (known: {known}; see experiments.yaml ablations:)")
     methods = list(methods or ([] if ablations else base.methods))
-    for m in methods + [base.ablations[a].method for a in ablations]:
+    for m in methods + [m for a in ablations for m in base.ablations[a].methods]:
         if m not in valid_methods:
             raise CgxError(f"unknown method {m!r} (known: {', '.join(valid_methods)})")
     points = grid_points(parse_grid(grid))
@@ -153,7 +157,7 @@ def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: 
         on = [t for t in tasks if not ab.tasks or t in ab.tasks] if tasks else list(ab.tasks)
         if ab.tasks and not on:
             raise CgxError(f"ablation {a!r} applies to tasks {', '.join(ab.tasks)}, none of {', '.join(tasks)}")
-        bases.append((ab.method, a, dict(ab.set), on))
+        bases.extend((m, a, dict(ab.set), on) for m in ab.methods)
 
     specs: list[RunSpec] = []
     seen: dict[tuple, str] = {}
@@ -169,7 +173,7 @@ def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: 
             cfg = from_raw(raw, source)
             prof = cfg.profiles[profile]
             try:
-                train_cfg = build(method, prof, method_over)
+                train_cfg = build(method, prof, method_over, weights=cfg.weights)
             except (ConfigError, CgxError):
                 raise
             except (KeyError, ValueError, TypeError) as err:

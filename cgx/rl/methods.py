@@ -3,9 +3,12 @@
 Every number that comes from the paper lives here, once (design.md, "Paper numbers"); ``cgx methods``
 prints them. A profile (cgx.config.ProfileConfig) changes budgets, sizes and the learner settings
 the paper leaves open (initial action std, output-layer init, which multi-critic heads bootstrap at
-every episode end), never a method's groups, critics or schedules: the weight-schedule window is stored as fractions of the run's own total updates, so the paper's
+every episode end), never a method's groups, critics or the shape of its schedule. The
+weight-schedule window is stored as fractions of the run's own total updates, so the paper's
 "5k to 10k updates" of its ~15k-update run (fractions 1/3 and 2/3) lands at the same relative place
-in a 600-update CPU run.
+in a 600-update CPU run. The numbers of the schedule (initial and final weights, window) default
+to the paper's; experiments.yaml's ``weights:`` section may set others (``method_schedules``), and
+the run's train_cfg, which its config hash covers, records what was used.
 """
 
 from __future__ import annotations
@@ -89,18 +92,29 @@ class MethodPreset:
         }
 
 
-def _fixed(groups: tuple[str, ...]) -> dict[str, dict]:
-    return {g: {"kind": "constant", "value": INITIAL_WEIGHTS[g]} for g in groups}
+def _resolve(weights: Any) -> tuple[dict[str, float], dict[str, float], tuple[float, float]]:
+    """(initial, final, window) from a cgx.config.WeightsConfig-like object; None fields (or None) are
+    the paper's, and a partial mapping overrides only the groups it names."""
+    initial = dict(INITIAL_WEIGHTS) | dict(getattr(weights, "initial", None) or {})
+    final = dict(FINAL_WEIGHTS) | dict(getattr(weights, "final", None) or {})
+    window = getattr(weights, "window", None) or WINDOW_FRACTION
+    return initial, final, (float(window[0]), float(window[1]))
 
 
-def _scheduled(groups: tuple[str, ...]) -> dict[str, dict]:
+def _fixed(groups: tuple[str, ...], weights: Any = None) -> dict[str, dict]:
+    initial, _, _ = _resolve(weights)
+    return {g: {"kind": "constant", "value": float(initial[g])} for g in groups}
+
+
+def _scheduled(groups: tuple[str, ...], weights: Any = None) -> dict[str, dict]:
+    initial, final, (start, end) = _resolve(weights)
     out = {}
     for g in groups:
-        if INITIAL_WEIGHTS[g] == FINAL_WEIGHTS[g]:
-            out[g] = {"kind": "constant", "value": INITIAL_WEIGHTS[g]}
+        if initial[g] == final[g]:
+            out[g] = {"kind": "constant", "value": float(initial[g])}
         else:
-            out[g] = {"kind": "linear", "from": INITIAL_WEIGHTS[g], "to": FINAL_WEIGHTS[g],
-                      "start": WINDOW_FRACTION[0], "end": WINDOW_FRACTION[1], "unit": "fraction"}
+            out[g] = {"kind": "linear", "from": float(initial[g]), "to": float(final[g]),
+                      "start": start, "end": end, "unit": "fraction"}
     return out
 
 
@@ -119,6 +133,18 @@ PRESETS: dict[str, MethodPreset] = {
     "mc+ws-noexp": MethodPreset("mc+ws-noexp", "as mc+ws without the exploration group (no contact guidance)",
                                 True, _NOEXP, _scheduled(_NOEXP)),
 }
+
+
+def method_schedules(method: str, weights: Any = None) -> dict[str, dict]:
+    """The group schedules of ``method`` built from ``weights`` (experiments.yaml's ``weights:``,
+    a cgx.config.WeightsConfig; None: the paper's, which are the presets' own schedules).
+
+    The method decides the *shape* (fixed at the initial weights, or linear from initial to final
+    over the window) and which groups it uses; the numbers come from ``weights``.
+    """
+    preset = get_preset(method)
+    shaped = _scheduled if any(s["kind"] == "linear" for s in preset.schedules.values()) else _fixed
+    return shaped(preset.groups, weights)
 
 
 def get_preset(method: str) -> MethodPreset:
@@ -158,10 +184,12 @@ def network_cfgs(profile: Any) -> tuple[dict, dict]:
     return actor, critic
 
 
-def build_train_cfg(method: str, profile: Any, overrides: Mapping[str, Any] | None = None) -> dict:
+def build_train_cfg(method: str, profile: Any, overrides: Mapping[str, Any] | None = None,
+                    weights: Any = None) -> dict:
     """The complete rsl_rl ``OnPolicyRunner`` train_cfg for ``method`` under ``profile``.
 
-    ``profile`` is a :class:`cgx.config.ProfileConfig`. ``overrides`` maps dotted keys of this
+    ``profile`` is a :class:`cgx.config.ProfileConfig`; ``weights`` a :class:`cgx.config.WeightsConfig`
+    (None: the paper's group weights and window). ``overrides`` maps dotted keys of this
     dict to values (``{"algorithm.advantage_mix": "raw"}``, as an ablation's ``set``); a key of
     the algorithm may drop the ``algorithm.`` prefix (``{"advantage_mix": "raw"}``). A key that
     does not exist is an error, so a typo cannot pass silently.
@@ -175,7 +203,7 @@ def build_train_cfg(method: str, profile: Any, overrides: Mapping[str, Any] | No
         "normalize_advantage_per_mini_batch": False,
         "multi_critic": preset.multi_critic,
         "groups": list(preset.groups),
-        "group_schedules": copy.deepcopy(dict(preset.schedules)),
+        "group_schedules": method_schedules(method, weights),
         "total_updates": int(profile.updates),
         **MULTI_CRITIC_SETTINGS,
     }

@@ -149,3 +149,29 @@ def test_imported_sets_are_known_by_their_manifest(tmp_path):
     assert first.raw["assets"]["out"] == str(out.resolve())
     manifest.write_text(json.dumps({"set": "my-chairs", "objects": [{"name": "a", "hash": "2", "path": "a"}]}))
     assert plan().config_hash != first.config_hash  # new object content, new run identity
+
+
+def test_an_ablation_over_several_methods_sets_the_weights_of_each():
+    raw = dict(RAW, ablations={"led": {"method": ["ppo", "mc+ws", "mc+ws-noexp"],
+                                       "set": {"weights.initial": {"task": 0.1, "exploration": 0.75},
+                                               "weights.window": [0.1, 0.3]}}})
+    specs = plan_runs(raw, "experiments.yaml", tasks=["box_push"], methods=None, ablations=["led"], seeds=[0, 1],
+                      profile="smoke", grid=[], runs_root="runs")
+    assert [(s.method, s.variant, s.seed) for s in specs] == [
+        ("ppo", "led", 0), ("ppo", "led", 1), ("mc+ws", "led", 0), ("mc+ws", "led", 1),
+        ("mc+ws-noexp", "led", 0), ("mc+ws-noexp", "led", 1)]
+    sched = {s.method: s.train_cfg["algorithm"]["group_schedules"] for s in specs}
+    assert sched["ppo"]["exploration"] == {"kind": "constant", "value": 0.75}
+    assert sched["mc+ws"]["task"]["from"] == 0.1 and sched["mc+ws"]["task"]["start"] == 0.1
+    assert "exploration" not in sched["mc+ws-noexp"]
+    assert specs[2].run_dir.endswith("box_push/mc+ws/led/seed0")
+    # The paper's weights written out are the defaults: same hash as the plain method.
+    (plain,) = _plan()
+    paper = dict(RAW, weights={"initial": {"task": 0.75, "exploration": 0.1, "regularisation": 0.15},
+                               "final": {"exploration": 0.01, "regularisation": 0.24}})
+    (same,) = plan_runs(paper, "x", tasks=["box_push"], methods=["mc+ws"], ablations=None, seeds=[0],
+                        profile="smoke", grid=[], runs_root="runs")
+    assert same.config_hash == plain.config_hash
+    with pytest.raises(CgxError, match="unknown method 'sac'"):
+        plan_runs(dict(raw, ablations={"x": {"method": ["mc", "sac"]}}), "experiments.yaml", tasks=["box_push"],
+                  methods=None, ablations=["x"], seeds=[0], profile="smoke", grid=[], runs_root="runs")

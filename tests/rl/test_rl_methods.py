@@ -53,3 +53,31 @@ def test_overrides_are_checked_keys():
         build_train_cfg("mc", ProfileConfig(), {"algorithm.group_schedules.task": {"kind": "cosine"}})
     with pytest.raises(CgxError, match="unknown method"):
         build_train_cfg("dqn", ProfileConfig())
+
+
+def test_weights_config_sets_the_numbers_and_the_method_keeps_the_shape():
+    from cgx.config import WeightsConfig
+    from cgx.rl.methods import method_schedules
+
+    # Default (None) and an empty WeightsConfig are the presets' own (paper) schedules.
+    for m in PRESETS:
+        assert method_schedules(m) == method_schedules(m, WeightsConfig()) == dict(PRESETS[m].schedules)
+    w = WeightsConfig(initial={"task": 0.1, "exploration": 0.75}, window=(0.1, 0.3))
+    ws = method_schedules("mc+ws", w)
+    assert ws["task"] == {"kind": "linear", "from": 0.1, "to": 0.75, "start": 0.1, "end": 0.3, "unit": "fraction"}
+    assert ws["exploration"]["from"] == 0.75 and ws["exploration"]["to"] == 0.01
+    assert ws["regularisation"]["from"] == 0.15 and ws["regularisation"]["to"] == 0.24  # not named: paper's
+    assert method_schedules("ppo+ws", w) == ws  # same schedule on the scalar reward
+    fixed = method_schedules("mc", w)
+    assert fixed == method_schedules("ppo", w) == {
+        "task": {"kind": "constant", "value": 0.1}, "exploration": {"kind": "constant", "value": 0.75},
+        "regularisation": {"kind": "constant", "value": 0.15}}
+    noexp = method_schedules("mc+ws-noexp", w)
+    assert set(noexp) == {"task", "regularisation"} and noexp["task"] == ws["task"]
+    # A group whose initial and final weights agree is constant; build_train_cfg uses the weights.
+    flat = WeightsConfig(final={"task": 0.75, "exploration": 0.10, "regularisation": 0.15})
+    assert all(s["kind"] == "constant" for s in method_schedules("mc+ws", flat).values())
+    alg = build_train_cfg("mc+ws", ProfileConfig(updates=100), None, w)["algorithm"]
+    assert alg["group_schedules"] == ws
+    assert schedules.weights(alg["group_schedules"], ["task", "exploration", "regularisation"], 20, 100) == \
+        pytest.approx([0.425, 0.38, 0.195])
