@@ -60,7 +60,7 @@ tasks:
     sets: [chairs-procedural, chairs-ikea-style]   # paper: 100 procedural + 15 IKEA chairs
     episode_length_s: 20.0
     goal_radius: 2.0
-    position_tracking: relative
+    friction: [0.2, 0.6]        # as box_push (MuJoCo's max-friction pair rule; a tall chair tips sooner)
     failure_penalty: 1.0
   dishwasher_open:
     sets: [dishwasher]

@@ -229,6 +229,73 @@ def status_rows(store) -> list[dict]:
     return rows
 
 
+PROGRESS_COLUMNS = (
+    # (column, store metric): what `cgx status --run` shows per window of updates
+    ("succ", "log/Episode_Outcome/success"), ("coll", "log/Episode_Outcome/collision"),
+    ("tip", "log/Episode_Outcome/tipover"), ("miss", "log/Episode_Outcome/missed_contact"),
+    ("tout", "log/Episode_Outcome/timeout"), ("d_ee", "log/Metrics/ee_target_distance"),
+    ("std", "action_std"), ("w_task", "weight/task"), ("w_exp", "weight/exploration"),
+    ("sps", "samples_per_s"),
+)
+
+
+def progress_rows(store, run_id: int, every: int) -> list[dict]:
+    """One dict per window of ``every`` updates of run ``run_id``: the window's mean of each of
+    PROGRESS_COLUMNS (outcome fractions of the training episodes that ended, the hook-to-contact-target
+    distance d_ee in m, the action std, the group weights, samples/s); None where nothing was logged."""
+    from cgx.errors import CgxError
+
+    if every < 1:
+        raise CgxError(f"--every {every}: must be at least 1")
+    if store.get_run(run_id) is None:
+        raise CgxError(f"no run with id {run_id} in the store (see `cgx status`)")
+    df = store.metrics_df([m for _, m in PROGRESS_COLUMNS], [run_id])
+    if df.empty:
+        return []
+    wide = df.pivot_table(index="update", columns="name", values="value", aggfunc="mean")
+    windows = wide.groupby((wide.index.to_numpy() - 1) // every).mean()
+    out = []
+    for w, row in windows.iterrows():
+        first, last = int(w) * every + 1, min(int(w + 1) * every, int(wide.index.max()))
+        rec = {"updates": f"{first}-{last}"}
+        for col, metric in PROGRESS_COLUMNS:
+            v = row.get(metric)
+            rec[col] = None if v is None or v != v else float(v)
+        out.append(rec)
+    return out
+
+
+@user_errors
+def _progress(ctx, db, run_id, every, as_json):
+    from rich import box
+    from rich.table import Table
+
+    with _existing_store(ctx, db) as store:
+        run = store.get_run(run_id) or {}
+        rows = progress_rows(store, run_id, every)
+    if as_json:
+        print_json(rows)
+        return
+    key = "/".join(str(x) for x in (run.get("task"), run.get("method"), run.get("variant"), f"seed{run.get('seed')}") if x)
+    table = Table(title=f"run {run_id} ({key}): training episodes, mean over {every} updates",
+                  caption="succ/coll/tip/miss/tout: outcome fractions of the episodes that ended; d_ee: "
+                          "hook-to-contact-target distance (m); sps: samples/s", box=box.SIMPLE_HEAD,
+                  collapse_padding=True, pad_edge=False)
+    table.add_column("updates", no_wrap=True)
+    for col, _ in PROGRESS_COLUMNS:
+        table.add_column(col, justify="right", no_wrap=True)
+    for r in rows:
+        cells = []
+        for col, _ in PROGRESS_COLUMNS:
+            v = r[col]
+            cells.append("-" if v is None else f"{v / 1000:.1f}k" if col == "sps" else f"{v:.2f}" if col in ("d_ee", "std")
+                         or col.startswith("w_") else f"{v:.0%}")
+        table.add_row(r["updates"], *cells)
+    console.print(table)
+    if not rows:
+        console.print("no updates logged yet", highlight=False)
+
+
 @user_errors
 def _status(ctx, db, task, method, status, as_json):
     import math
@@ -322,10 +389,21 @@ def register(app: typer.Typer) -> None:
         task: list[str] = typer.Option([], "--task", "-t"),
         method: list[str] = typer.Option([], "--method", "-m"),
         status_: list[str] = typer.Option([], "--status", help="pending | running | interrupted | finished | failed"),
+        run_id: Optional[int] = typer.Option(None, "--run", help="One run's training progress instead (its id: first column)."),
+        every: int = typer.Option(50, "--every", help="With --run: updates per row of the progress table."),
         as_json: bool = typer.Option(False, "--json"),
     ) -> None:
-        """The runs in the store: status, progress, samples/s, training and evaluation success."""
-        _status(ctx, db, task, method, status_, as_json)
+        """The runs in the store: status, progress, samples/s, training and evaluation success.
+
+        With --run ID: that run's training progress, one row per --every updates: the outcome
+        fractions of the training episodes that ended, d_ee (the mean hook-to-contact-target distance,
+        m: does exploration bring the hook to the object?), the action std, the group weights and
+        samples/s. Works while the run trains.
+        """
+        if run_id is not None:
+            _progress(ctx, db, run_id, every, as_json)
+        else:
+            _status(ctx, db, task, method, status_, as_json)
 
     app.command("status")(status)
     app.command("ls", help="Alias of `cgx status`.")(status)

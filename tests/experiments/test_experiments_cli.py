@@ -69,6 +69,16 @@ def test_run_trains_evaluates_skips_and_forces(here):
     rows = json.loads(status.output)
     assert [r["status"] for r in rows] == ["finished", "finished"] and rows[0]["eval_episodes"] == 4
     assert cgx("-c", str(cfg), "ls").exit_code == 0
+    # One run's progress: windows of --every updates, the window means of the logged metrics.
+    prog = json.loads(cgx("-c", str(cfg), "status", "--run", str(rows[0]["id"]), "--every", "3", "--json").output)
+    assert [p["updates"] for p in prog] == ["1-3", "4-4"]
+    w = metrics.query(f"name == 'weight/exploration' and run_id == {rows[0]['id']}").sort_values("update")["value"]
+    assert prog[0]["w_exp"] == pytest.approx(w.iloc[:3].mean()) and prog[1]["w_exp"] == pytest.approx(w.iloc[3])
+    assert prog[0]["sps"] > 0
+    table = cgx("-c", str(cfg), "status", "--run", str(rows[0]["id"]), "--every", "2")
+    assert table.exit_code == 0 and "1-2" in table.output and "3-4" in table.output
+    missing = cgx("-c", str(cfg), "status", "--run", "99")
+    assert missing.exit_code == 2 and "no run with id 99" in missing.output
     ev = cgx("-c", str(cfg), "eval", "--seed", "0", "--episodes", "6", "--stochastic", "--json")
     assert ev.exit_code == 0, ev.output
     (out,) = json.loads(ev.output)
