@@ -313,10 +313,20 @@ def _status(ctx, db, task, method, status, as_json):
                     r[k] = None
         print_json(rows)
         return
-    table = Table(title=f"{len(rows)} runs")
-    for col in ("id", "task", "method", "variant", "seed", "profile", "status", "updates", "samples/s",
-                "train success", "eval success"):
-        table.add_column(col, justify="right" if col in ("id", "seed", "updates", "samples/s") else "left")
+    from rich import box
+
+    profiles = sorted({r["profile"] for r in rows})
+    one_profile = len(profiles) == 1
+    title = f"{len(rows)} runs" + (f" (profile {profiles[0]})" if one_profile else "")
+    table = Table(title=title, box=box.SIMPLE_HEAD, collapse_padding=True, pad_edge=False,
+                  caption="train: success of the training episodes at the last update; eval: of the "
+                          "evaluation episodes (their number)")
+    cols = ["id", "task", "method", "seed"] + ([] if one_profile else ["profile"]) + [
+        "status", "updates", "sps", "train", "eval"]
+    for col in cols:
+        table.add_column(col, justify="right" if col in ("id", "seed", "updates", "sps") else "left",
+                         no_wrap=col != "method", overflow="fold",
+                         min_width={"method": 12, "eval": 10, "sps": 5}.get(col))
     colour = {"finished": "green", "running": "cyan", "failed": "red", "interrupted": "yellow", "pending": "white"}
 
     def pct(x):
@@ -324,12 +334,14 @@ def _status(ctx, db, task, method, status, as_json):
 
     for r in rows:
         sps = r["samples_per_s"]
-        table.add_row(str(r["id"]), r["task"], r["method"], r["variant"] or "-", str(r["seed"]), r["profile"],
-                      f"[{colour.get(r['shown_status'], 'white')}]{r['shown_status']}[/]",
-                      f"{r['updates']}/{r['total_updates']}",
-                      "-" if sps is None or (isinstance(sps, float) and math.isnan(sps)) else f"{sps:,.0f}",
-                      pct(r["train_success"]),
-                      f"{pct(r['eval_success'])} ({r['eval_episodes']})" if r["eval_episodes"] else "-")
+        cells = [str(r["id"]), r["task"], r["method"] + (f"/{r['variant']}" if r["variant"] else ""), str(r["seed"])]
+        cells += [] if one_profile else [r["profile"]]
+        cells += [f"[{colour.get(r['shown_status'], 'white')}]{r['shown_status']}[/]",
+                  f"{r['updates']}/{r['total_updates']}",
+                  "-" if sps is None or (isinstance(sps, float) and math.isnan(sps)) else f"{sps / 1000:.1f}k",
+                  pct(r["train_success"]),
+                  f"{pct(r['eval_success'])} ({r['eval_episodes']})" if r["eval_episodes"] else "-"]
+        table.add_row(*cells)
     console.print(table)
 
 
