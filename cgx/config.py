@@ -56,6 +56,8 @@ class BoxSetConfig:
     size_z: Range = (0.30, 0.50)
     mass: Range = (2.0, 4.0)
     friction: float = 0.8
+    contact_height_band: Range | None = None
+    """This set's contact-candidate height band (m); None: ``assets.contacts.height_band``."""
 
 
 @dataclass
@@ -78,6 +80,8 @@ class ProceduralChairSetConfig:
     ranges: ChairRanges = field(default_factory=ChairRanges)
     mass: Range = (2.0, 4.0)
     friction: float = 0.8
+    contact_height_band: Range | None = None
+    """This set's contact-candidate height band (m); None: ``assets.contacts.height_band``."""
 
 
 @dataclass
@@ -89,6 +93,8 @@ class IkeaStyleSetConfig:
     families: list[str] = field(default_factory=lambda: ["adde", "sandsberg", "vihals", "lovbacken"])
     mass: Range = (2.0, 4.0)
     friction: float = 0.8
+    contact_height_band: Range | None = None
+    """This set's contact-candidate height band (m); None: ``assets.contacts.height_band``."""
 
 
 @dataclass
@@ -100,6 +106,8 @@ class DishwasherSetConfig:
     door_preload: float = 0.2  # rad: springref = -preload keeps the shut door against its limit
     door_mass: float = 3.0  # kg
     friction: float = 0.8
+    contact_height_band: Range | None = None
+    """This set's contact-candidate height band (m); None: ``assets.contacts.height_band``."""
 
 
 @dataclass
@@ -392,6 +400,11 @@ def _validate(cfg: Config) -> None:
                "must be >= 0 (it is subtracted on a failing step)")
     c = cfg.assets.contacts
     _check(c.count >= 1, f, "assets.contacts.count", c.count, "must be at least 1")
+    for sname in ("boxes", "chairs_procedural", "chairs_ikea_style", "dishwasher"):
+        band = getattr(cfg.assets.sets, sname).contact_height_band
+        if band is not None:
+            _check(band[0] >= 0, f, f"assets.sets.{_yaml_key(sname)}.contact_height_band", list(band),
+                   "heights must be >= 0 (m above the floor)")
     for sname in ("boxes", "chairs_procedural", "chairs_ikea_style", "dishwasher"):
         s = getattr(cfg.assets.sets, sname)
         _check(s.count >= 1, f, f"assets.sets.{_yaml_key(sname)}.count", s.count, "must be at least 1")

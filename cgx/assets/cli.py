@@ -147,7 +147,10 @@ def show(
     if not (folder / "meta.json").exists():
         raise CgxError(f"{folder}: no such object in set {set_name}")
     a = load_object(folder)
-    stats = candidate_stats(a, cfg.assets.contacts.height_band)
+    from cgx.assets.library import SET_NAMES, contacts_cfg
+
+    band = contacts_cfg(cfg.assets, set_name).height_band if set_name in SET_NAMES else cfg.assets.contacts.height_band
+    stats = candidate_stats(a, band)
     info = {
         "set": a.set, "name": a.name, "kind": a.kind, "family": a.meta.get("family"),
         "mass": a.mass, "friction": a.meta.get("friction"), "bbox": a.meta["bbox"], "hash": a.meta["hash"],

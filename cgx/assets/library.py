@@ -109,6 +109,19 @@ def _set_cfg(cfg, set_name: str):
     return getattr(cfg.sets, set_name.replace("-", "_"))
 
 
+def contacts_cfg(cfg, set_name: str):
+    """The contact settings a set's candidates are built with: ``cfg.contacts`` (an AssetsConfig's),
+    with the set's own ``contact_height_band`` in place of the shared band when it has one."""
+    band = getattr(_set_cfg(cfg, set_name), "contact_height_band", None)
+    return cfg.contacts if band is None else dataclasses.replace(cfg.contacts, height_band=tuple(band))
+
+
+def without_none(d: dict) -> dict:
+    """``d`` without the keys whose value is None: an optional setting left unset hashes as it did
+    before the setting existed (so adding one does not rebuild every set or re-run every run)."""
+    return {k: v for k, v in d.items() if v is not None}
+
+
 def set_specs(cfg, set_name: str) -> list:
     """The ObjectSpecs of a generated set (cheap: parameters and primitives only)."""
     from cgx.assets import procedural
@@ -136,8 +149,8 @@ def config_hash(cfg, set_name: str) -> str:
 
     return text_hash({
         "set": set_name,
-        "config": dataclasses.asdict(_set_cfg(cfg, set_name)),
-        "contacts": dataclasses.asdict(cfg.contacts),
+        "config": without_none(dataclasses.asdict(_set_cfg(cfg, set_name))),
+        "contacts": dataclasses.asdict(contacts_cfg(cfg, set_name)),
         "version": GENERATOR_VERSION,
     })
 
@@ -343,11 +356,11 @@ def build_sets(cfg, out: Path, only: list[str] | None = None, jobs: int = 1, for
         if t.exists():
             shutil.rmtree(t)
         t.mkdir()
-    tasks = [(spec, str(tmps[n] / spec.name)) for n, specs in todo.items() for spec in specs]
+    tasks = [(spec, str(tmps[n] / spec.name), contacts_cfg(cfg, n)) for n, specs in todo.items() for spec in specs]
     entries: dict[str, list[dict]] = {n: [] for n in todo}
     errors: list[str] = []
     try:
-        for set_name, name, res in _run_tasks(tasks, cfg.contacts, jobs, progress):
+        for set_name, name, res in _run_tasks(tasks, jobs, progress):
             if isinstance(res, str):
                 errors.append(f"{set_name}/{name}: {res}")
             else:
@@ -367,7 +380,7 @@ def build_sets(cfg, out: Path, only: list[str] | None = None, jobs: int = 1, for
     return {n: result[n] for n in names}
 
 
-def _run_tasks(tasks, ccfg, jobs: int, progress: bool):
+def _run_tasks(tasks, jobs: int, progress: bool):
     """Yield each task's result as it finishes. Workers are forked before the progress bar's
     refresh thread starts (forking a process that has threads running is asking for deadlocks)."""
     import contextlib
@@ -376,10 +389,10 @@ def _run_tasks(tasks, ccfg, jobs: int, progress: bool):
     with contextlib.ExitStack() as stack:
         if jobs > 1:
             pool = stack.enter_context(ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork")))
-            futs = [pool.submit(_build_one, spec, folder, ccfg) for spec, folder in tasks]
+            futs = [pool.submit(_build_one, spec, folder, ccfg) for spec, folder, ccfg in tasks]
             results = (f.result() for f in as_completed(futs))
         else:
-            results = (_build_one(spec, folder, ccfg) for spec, folder in tasks)
+            results = (_build_one(spec, folder, ccfg) for spec, folder, ccfg in tasks)
         bar = None
         if progress:
             from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn

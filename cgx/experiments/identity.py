@@ -94,7 +94,9 @@ def _set_identity(d: dict, assets_out: str, name: str) -> Any:
     before the set is built); an imported set by the object hashes in its manifest on disk."""
     key = name.replace("-", "_")
     if key in d["assets"]["sets"]:
-        return d["assets"]["sets"][key]
+        from cgx.assets.library import without_none  # an unset optional key hashes as before it existed
+
+        return without_none(d["assets"]["sets"][key])
     manifest = Path(assets_out) / name / "manifest.json"
     if not manifest.exists():
         raise CgxError(f"asset set {name!r}: not a generated set and no {manifest} (import it with `cgx assets import`)")

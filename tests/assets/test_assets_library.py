@@ -109,3 +109,22 @@ def test_ensure_built_builds_only_what_is_missing(tmp_path):
     ensure_built(cfg, tmp_path, ["boxes", "dishwasher"])
     assert (tmp_path / "boxes" / "manifest.json").stat().st_mtime_ns == stamp
     assert len(load_set(tmp_path, "dishwasher")) == 1
+
+
+def test_a_sets_own_contact_height_band_replaces_the_shared_one(tmp_path):
+    from cgx.assets.library import config_hash
+
+    cfg = small_config(boxes=2)
+    shared = config_hash(cfg, "boxes")
+    build_sets(cfg, tmp_path / "a", only=["boxes"], progress=False)
+    # (a box is one body with its origin on the floor: candidate z is height above the floor)
+    z = np.concatenate([o.points[:, 2] for o in load_set(tmp_path / "a", "boxes")])
+    assert z.max() > 0.27  # the shared band reaches the boxes' tops
+    cfg.sets.boxes.contact_height_band = (0.15, 0.25)
+    assert config_hash(cfg, "boxes") != shared
+    build_sets(cfg, tmp_path / "b", only=["boxes"], progress=False)
+    for o in load_set(tmp_path / "b", "boxes"):
+        z = o.points[:, 2]
+        assert len(z) == cfg.contacts.count and z.min() >= 0.15 - 1e-9 and z.max() <= 0.25 + 1e-9
+    cfg.sets.boxes.contact_height_band = None
+    assert config_hash(cfg, "boxes") == shared  # unset: hashes as before the key existed
