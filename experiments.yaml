@@ -175,6 +175,17 @@ ablations:
     method: mc+ws
     description: mix the heads' raw advantages (no per-head normalisation; equals single-critic GAE on the weighted reward)
     set: {method.algorithm.advantage_mix: raw}
+  exploration-led:
+    # The cpu profile's comparison (reports/tuning.md, third pass): at the paper's weights no method
+    # learns within this budget, so every method gets exploration-led weights, each in its own shape:
+    # ppo and mc keep the initial weights throughout, the +ws methods hand over to the task over
+    # updates 150..450 of 900 (mc+ws-noexp: the same without the exploration group).
+    method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
+    description: "not the paper's weights: task 0.1 -> 0.75, exploration 0.75 -> 0.01 (window 1/6..1/2), 900 updates"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.16666666666666666, 0.5]
+      profiles.cpu.updates: 900
   exploration-first:
     method: mc+ws
     description: "diagnostic, not the paper's method: exploration leads (0.75) and hands over to the task (0.1 -> 0.75) in the window"

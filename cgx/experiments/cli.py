@@ -350,7 +350,7 @@ def register(app: typer.Typer) -> None:
     def run(
         ctx: typer.Context,
         task: list[str] = typer.Option([], "--task", "-t", help="Task (repeatable; default: every task in experiments.yaml)."),
-        method: list[str] = typer.Option([], "--method", "-m", help="Method preset (repeatable; default: experiments.yaml's methods)."),
+        method: list[str] = typer.Option([], "--method", "-m", help="Method preset (repeatable; default: experiments.yaml's methods). With --ablation: only the ablation's runs of these methods."),
         ablation: list[str] = typer.Option([], "--ablation", "-a", help="A named ablation from experiments.yaml (repeatable)."),
         seeds: Optional[int] = typer.Option(None, "--seeds", help="Seeds 0..N-1 (default: experiments.yaml's seeds)."),
         seed_list: Optional[str] = typer.Option(None, "--seed-list", help="Explicit seeds, e.g. 0,1,2."),

@@ -144,8 +144,11 @@ def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: 
         if a not in base.ablations:
             known = ", ".join(base.ablations) or "none defined"
             raise CgxError(f"unknown ablation {a!r} (known: {known}; see experiments.yaml ablations:)")
-    methods = list(methods or ([] if ablations else base.methods))
-    for m in methods + [m for a in ablations for m in base.ablations[a].methods]:
+    # With ablations, --method picks among the ablations' methods (no plain runs); without, the plain
+    # methods (default: experiments.yaml's list).
+    picked = list(methods or [])
+    methods = [] if ablations else list(picked or base.methods)
+    for m in picked + methods + [m for a in ablations for m in base.ablations[a].methods]:
         if m not in valid_methods:
             raise CgxError(f"unknown method {m!r} (known: {', '.join(valid_methods)})")
     points = grid_points(parse_grid(grid))
@@ -157,7 +160,10 @@ def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: 
         on = [t for t in tasks if not ab.tasks or t in ab.tasks] if tasks else list(ab.tasks)
         if ab.tasks and not on:
             raise CgxError(f"ablation {a!r} applies to tasks {', '.join(ab.tasks)}, none of {', '.join(tasks)}")
-        bases.extend((m, a, dict(ab.set), on) for m in ab.methods)
+        ab_methods = [m for m in ab.methods if not picked or m in picked]
+        if not ab_methods:
+            raise CgxError(f"ablation {a!r} is for {', '.join(ab.methods)}, none of --method {', '.join(picked)}")
+        bases.extend((m, a, dict(ab.set), on) for m in ab_methods)
 
     specs: list[RunSpec] = []
     seen: dict[tuple, str] = {}

@@ -63,8 +63,9 @@ def test_named_ablations_expand_onto_their_method_and_tasks():
 
 def test_every_shipped_ablation_expands_to_a_distinct_run():
     specs = _plan(methods=["mc+ws"], tasks=["chair_transport"], ablations=list(RAW["ablations"]))
-    assert len(specs) == 1 + len(RAW["ablations"])
-    assert len({s.config_hash for s in specs}) == len(specs)
+    assert len(specs) == len(RAW["ablations"])  # each ablation's mc+ws run, no plain one
+    (plain,) = _plan(tasks=["chair_transport"])
+    assert len({s.config_hash for s in specs} | {plain.config_hash}) == len(specs) + 1
     by = {s.variant: s for s in specs}
     assert by["contacts-5"].config().assets.contacts.count == 5
     assert by["contacts-100"].config().assets.contacts.count == 100
@@ -172,6 +173,13 @@ def test_an_ablation_over_several_methods_sets_the_weights_of_each():
     (same,) = plan_runs(paper, "x", tasks=["box_push"], methods=["mc+ws"], ablations=None, seeds=[0],
                         profile="smoke", grid=[], runs_root="runs")
     assert same.config_hash == plain.config_hash
+    # --method with --ablation picks among the ablation's methods (and adds no plain runs).
+    (only,) = plan_runs(raw, "experiments.yaml", tasks=["box_push"], methods=["mc+ws"], ablations=["led"], seeds=[0],
+                        profile="smoke", grid=[], runs_root="runs")
+    assert (only.method, only.variant) == ("mc+ws", "led")
+    with pytest.raises(CgxError, match="none of --method ppo\+ws"):
+        plan_runs(raw, "experiments.yaml", tasks=["box_push"], methods=["ppo+ws"], ablations=["led"], seeds=[0],
+                  profile="smoke", grid=[], runs_root="runs")
     with pytest.raises(CgxError, match="unknown method 'sac'"):
         plan_runs(dict(raw, ablations={"x": {"method": ["mc", "sac"]}}), "experiments.yaml", tasks=["box_push"],
                   methods=None, ablations=["x"], seeds=[0], profile="smoke", grid=[], runs_root="runs")
