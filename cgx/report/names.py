@@ -71,9 +71,10 @@ def label(method: str, variant: str = "") -> str:
 
 
 def group_key(method: str, variant: str = "") -> tuple:
-    """Sort key: the base methods in the paper's order, then unknown methods, then variants."""
+    """Sort key: the base methods in the paper's order, then unknown methods, then each variant's
+    runs together (an ablation over several methods reads as one block, in the paper's order)."""
     idx = METHOD_ORDER.index(method) if method in METHOD_ORDER else len(METHOD_ORDER)
-    return (1 if variant else 0, idx, method, variant)
+    return (1 if variant else 0, variant, idx, method)
 
 
 def task_key(task: str) -> tuple:

@@ -311,3 +311,11 @@ def test_stats_ci_contains_the_true_value_on_a_large_store(tmp_path):
         assert r["ci_low"] < 0.5 < r["ci_high"] and r["ci_high"] - r["ci_low"] < 0.1 and r["n_runs"] == 80
     poi = df[df["kind"] == "poi"].iloc[0]
     assert poi["ci_low"] < 0.5 < poi["ci_high"]  # same distribution: no improvement
+
+
+def test_groups_sort_plain_methods_first_then_each_variant_as_a_block():
+    from cgx.report.names import group_key
+
+    groups = [("mc+ws", "b"), ("ppo", "b"), ("mc+ws", "a"), ("mc+ws", ""), ("ppo", ""), ("ppo+ws", "b")]
+    assert sorted(groups, key=lambda g: group_key(*g)) == [
+        ("ppo", ""), ("mc+ws", ""), ("mc+ws", "a"), ("ppo", "b"), ("ppo+ws", "b"), ("mc+ws", "b")]
