@@ -264,8 +264,12 @@ def _validate(cfg: dict) -> None:
         raise CgxError(f"algorithm.advantage_mix = {alg['advantage_mix']!r}: must be one of {', '.join(MULTI_CRITIC_MIXES)}")
 
 
-def describe() -> dict[str, Any]:
-    """Everything ``cgx methods --json`` prints: presets, PPO settings, networks, the window."""
+def describe(weights: Any = None) -> dict[str, Any]:
+    """Everything ``cgx methods --json`` prints: presets, PPO settings, networks, the window.
+
+    ``weights`` (experiments.yaml's ``weights:``): the presets' schedules built from them; the
+    paper's numbers stay under ``initial_weights`` / ``final_weights`` / ``window``."""
+    presets = {name: p.to_dict() | {"schedules": method_schedules(name, weights)} for name, p in PRESETS.items()}
     return {
         "groups": list(GROUP_NAMES),
         "initial_weights": dict(INITIAL_WEIGHTS),
@@ -278,5 +282,14 @@ def describe() -> dict[str, Any]:
             "lstm": "actor/critic: LSTM(rnn_hidden_dim) + MLP(hidden_dims) ELU; actor Gaussian; critic heads at the last layer",
             "mlp": "actor/critic: MLP(hidden_dims) ELU; actor Gaussian; critic heads at the last layer",
         },
-        "presets": {name: p.to_dict() for name, p in PRESETS.items()},
+        "presets": presets,
+        "configured_weights": _configured(weights),
     }
+
+
+def _configured(weights: Any) -> dict[str, Any] | None:
+    """The resolved (initial, final, window) when ``weights`` differs from the paper's, else None."""
+    initial, final, window = _resolve(weights)
+    if (initial, final, window) == (dict(INITIAL_WEIGHTS), dict(FINAL_WEIGHTS), WINDOW_FRACTION):
+        return None
+    return {"initial": initial, "final": final, "window": list(window)}

@@ -27,3 +27,16 @@ def test_methods_table():
     for name in PRESETS:
         assert name in result.output
     assert "0.1 -> 0.01" in result.output
+
+
+def test_methods_show_the_configured_weights():
+    result = CliRunner().invoke(app, ["--set", "weights.initial={task: 0.1, exploration: 0.75}", "methods", "--json"])
+    assert result.exit_code == 0, result.output
+    info = json.loads(result.output)
+    assert info["presets"]["mc+ws"]["schedules"]["task"]["from"] == 0.1
+    assert info["presets"]["ppo"]["schedules"]["exploration"] == {"kind": "constant", "value": 0.75}
+    assert info["configured_weights"]["initial"]["exploration"] == 0.75
+    assert info["initial_weights"]["task"] == 0.75  # the paper's numbers stay listed
+    assert json.loads(CliRunner().invoke(app, ["methods", "--json"]).output)["configured_weights"] is None
+    table = CliRunner().invoke(app, ["--set", "weights.final.exploration=0.05", "methods"])
+    assert table.exit_code == 0 and "not the paper's weights" in table.output and "0.1 -> 0.05" in table.output
