@@ -355,6 +355,9 @@ def _check(cond: bool, file: str, key: str, value: Any, reason: str) -> None:
         raise ConfigError(file, key, value, reason)
 
 
+_GROUPS = ("task", "exploration", "regularisation")  # the reward groups (cgx.sim.tasks.GROUP_NAMES, without its import)
+
+
 def _validate(cfg: Config) -> None:
     f = cfg.source
     _check(cfg.profile in cfg.profiles, f, "profile", cfg.profile, f"no such profile (known: {', '.join(cfg.profiles)})")
@@ -370,13 +373,11 @@ def _validate(cfg: Config) -> None:
             _check(p.actor_output_init_gain > 0, f, f"profiles.{name}.actor_output_init_gain",
                    p.actor_output_init_gain, "must be positive (or null: rsl_rl's init)")
         for i, gname in enumerate(p.terminal_bootstrap_groups):
-            _check(gname in ("task", "exploration", "regularisation"), f,
-                   f"profiles.{name}.terminal_bootstrap_groups[{i}]", gname,
-                   "not a reward group (task, exploration, regularisation)")
-    groups = ("task", "exploration", "regularisation")
+            _check(gname in _GROUPS, f, f"profiles.{name}.terminal_bootstrap_groups[{i}]", gname,
+                   f"not a reward group ({', '.join(_GROUPS)})")
     for which in ("initial", "final"):
         for gname, w in (getattr(cfg.weights, which) or {}).items():
-            _check(gname in groups, f, f"weights.{which}.{gname}", w, f"not a reward group ({', '.join(groups)})")
+            _check(gname in _GROUPS, f, f"weights.{which}.{gname}", w, f"not a reward group ({', '.join(_GROUPS)})")
             _check(w >= 0, f, f"weights.{which}.{gname}", w, "a group weight must be >= 0")
     if cfg.weights.window is not None:
         lo, hi = cfg.weights.window
@@ -401,13 +402,11 @@ def _validate(cfg: Config) -> None:
     c = cfg.assets.contacts
     _check(c.count >= 1, f, "assets.contacts.count", c.count, "must be at least 1")
     for sname in ("boxes", "chairs_procedural", "chairs_ikea_style", "dishwasher"):
-        band = getattr(cfg.assets.sets, sname).contact_height_band
-        if band is not None:
-            _check(band[0] >= 0, f, f"assets.sets.{_yaml_key(sname)}.contact_height_band", list(band),
-                   "heights must be >= 0 (m above the floor)")
-    for sname in ("boxes", "chairs_procedural", "chairs_ikea_style", "dishwasher"):
         s = getattr(cfg.assets.sets, sname)
         _check(s.count >= 1, f, f"assets.sets.{_yaml_key(sname)}.count", s.count, "must be at least 1")
+        if s.contact_height_band is not None:
+            _check(s.contact_height_band[0] >= 0, f, f"assets.sets.{_yaml_key(sname)}.contact_height_band",
+                   list(s.contact_height_band), "heights must be >= 0 (m above the floor)")
 
 
 # ---------------------------------------------------------------------------------------------
