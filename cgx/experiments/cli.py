@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import List, Optional
 
 import typer
+from rich.markup import escape
 
 from cgx.console import console, fail, print_json, user_errors
 
@@ -173,7 +174,7 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
         for r in busy:
             console.print(f"{r['key']}: running in another process, left to it", highlight=False, soft_wrap=True)
         for r in failed:
-            console.print(f"[red]{r['key']}[/]: {r['status']}: {r['error']}", highlight=False, soft_wrap=True)
+            console.print(f"[red]{r['key']}[/]: {r['status']}: {escape(str(r['error']))}", highlight=False, soft_wrap=True)
     if failed:
         raise typer.Exit(1)
 

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from cgx.experiments.store import Store
@@ -85,7 +86,7 @@ class SweepProgress:
                     self.progress.update(self.tasks[run_id], completed=updates, visible=False)
                 if run_id not in self.reported and info.get("report", True):
                     self.reported.add(run_id)
-                    mark = "[green]finished[/]" if status == "finished" else f"[red]failed[/]: {row['error']}"
+                    mark = "[green]finished[/]" if status == "finished" else f"[red]failed[/]: {escape(str(row['error']))}"
                     self.progress.console.print(f"{info['key']}: {mark}", highlight=False, soft_wrap=True)
                 continue
             if status != "running" and updates == 0:

@@ -5,6 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Optional
 
+from rich.markup import escape
+
 import typer
 
 report_app = typer.Typer(
@@ -47,7 +49,7 @@ def _emit(report, out: Path) -> None:
 
     paths = write(report, out)
     for note in report.notes:
-        err_console.print(f"[yellow]note:[/] {note}", highlight=False, soft_wrap=True)
+        err_console.print(f"[yellow]note:[/] {escape(note)}", highlight=False, soft_wrap=True)
     console.print(f"[bold]{report.name}[/]: " + ", ".join(str(p) for p in paths), highlight=False, soft_wrap=True)
 
 
@@ -232,7 +234,7 @@ def all_cmd(
                 try:
                     report = getattr(reports, f"build_{name}")(store, sel)
                 except CgxError as err:
-                    err_console.print(f"[yellow]skipped {name}:[/] {err}", highlight=False, soft_wrap=True)
+                    err_console.print(f"[yellow]skipped {name}:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
                     continue
                 _emit(report, out_)
                 made += 1
@@ -241,7 +243,7 @@ def all_cmd(
                 _emit(report, out_)
                 made += 1
             except CgxError as err:
-                err_console.print(f"[yellow]skipped schedule:[/] {err}", highlight=False, soft_wrap=True)
+                err_console.print(f"[yellow]skipped schedule:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
         if not made:
             raise CgxError(f"{db_}: no report could be made from the selected runs")
 
@@ -293,8 +295,8 @@ def play_cmd(
             kwargs["episode_length_s"] = episode_length
         torch.manual_seed(env_seed)
         env, policy, k = playback.load_env_and_policy(handle, checkpoint, 1, env_seed, kwargs)
-        console.print(f"{handle.label}: {handle.task} {handle.method}{(' [' + handle.variant + ']') if handle.variant else ''} "
-                      f"seed {handle.seed}, checkpoint {k}", highlight=False, soft_wrap=True)
+        console.print(escape(f"{handle.label}: {handle.task} {handle.method}{(' [' + handle.variant + ']') if handle.variant else ''} "
+                             f"seed {handle.seed}, checkpoint {k}"), highlight=False, soft_wrap=True)
         if video is not None:
             from rich.progress import Progress
 

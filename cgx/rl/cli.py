@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import typer
+from rich.markup import escape
 
 
 def register(app: typer.Typer) -> None:
@@ -43,7 +44,7 @@ def register(app: typer.Typer) -> None:
             table.add_row(name, ", ".join(p["critic_heads"]), *cells)
         console.print(table)
         for name, p in info["presets"].items():
-            console.print(f"  [bold]{name}[/]: {p['description']}", highlight=False)
+            console.print(f"  [bold]{name}[/]: {escape(p['description'])}", highlight=False)
         w = info["window"]
         console.print(
             f"schedule window: linear between {lo:.3g} and {hi:.3g} of the run's updates "

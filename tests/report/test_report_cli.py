@@ -286,6 +286,13 @@ def test_goals_report_without_runs_is_one_line(tmp_path):
     assert r.exit_code == 2 and "no runs" in r.stderr and "mc+ws" in r.stderr
 
 
+def test_a_skipped_report_names_variants_in_brackets(tmp_path):
+    db = write_sql(tmp_path / "r.sqlite", {("box_push", "mc+ws", "exploration-led"): [counts(10)]}, dishwasher=False)
+    r = runner.invoke(app, ["report", "all", "--db", str(db), "--out", str(tmp_path / "o")])
+    assert r.exit_code == 0 and "skipped dishwasher" in r.stderr
+    assert "mc+ws [exploration-led]" in r.stderr  # text, not rich markup
+
+
 def test_schedule_falls_back_to_presets_for_stored_runs(tmp_path):
     methods = pytest.importorskip("cgx.rl.methods")
     db = write_sql(tmp_path / "r.sqlite", {("box_push", "mc+ws", ""): [counts(10)], ("box_push", "ppo", ""): [counts(5)]},
