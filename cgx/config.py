@@ -182,6 +182,10 @@ class ProfileConfig:
     sim_threads: int = 1
     init_std: float = 1.0
     """Initial action std of the Gaussian actor (rsl_rl's 1.0; not a paper number)."""
+    std_range: list[float] | None = None
+    """[min, max] the actor's action std is clamped to (rsl_rl's GaussianDistribution.std_range; None:
+    unclamped). Why: with the entropy bonus the std grows once the task head leads, and training
+    success falls with it (reports/tuning.md, third pass, point 2)."""
     actor_output_init_gain: float | None = None
     """Scale of the actor's output layer at init, bias zeroed (None: rsl_rl's init)."""
     terminal_bootstrap_groups: list[str] = field(default_factory=list)
@@ -369,6 +373,9 @@ def _validate(cfg: Config) -> None:
             _check(v >= 1, f, f"profiles.{name}.{attr}", v, "must be at least 1")
         _check(p.learning_rate > 0, f, f"profiles.{name}.learning_rate", p.learning_rate, "must be positive")
         _check(p.init_std > 0, f, f"profiles.{name}.init_std", p.init_std, "must be positive")
+        if p.std_range is not None:
+            ok = len(p.std_range) == 2 and 0 < p.std_range[0] <= p.std_range[1]
+            _check(ok, f, f"profiles.{name}.std_range", p.std_range, "must be [min, max] with 0 < min <= max (or null)")
         if p.actor_output_init_gain is not None:
             _check(p.actor_output_init_gain > 0, f, f"profiles.{name}.actor_output_init_gain",
                    p.actor_output_init_gain, "must be positive (or null: rsl_rl's init)")

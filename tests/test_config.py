@@ -44,6 +44,8 @@ def _write(tmp_path, text):
         ("profiles: {cpu: {}}\nweights: {final: {task: -1}}\n", "weights.final.task", ">= 0"),
         ("profiles: {cpu: {}}\nweights: {window: [0.5, 1.5]}\n", "weights.window", "fractions"),
         ("profiles: {cpu: {}}\nablations: {a: {method: []}}\n", "ablations.a.method", "non-empty list"),
+        ("profiles: {cpu: {std_range: [0.3, 0.1]}}\n", "profiles.cpu.std_range", "0 < min <= max"),
+        ("profiles: {cpu: {std_range: [0.1]}}\n", "profiles.cpu.std_range", "[min, max]"),
     ],
 )
 def test_bad_values_name_file_key_and_value(tmp_path, text, key, fragment):
@@ -79,5 +81,8 @@ def test_cli_config_errors_exit_2_with_one_line(tmp_path):
     res = runner.invoke(app, ["--config", str(p), "config"])
     assert res.exit_code == 2
     assert "bogus" in res.output and "unknown key" in res.output
+    # brackets in a message are text, not rich markup
+    bad = runner.invoke(app, ["--config", str(SHIPPED), "--set", "profiles.cpu.std_range=[0.3,0.1]", "config"])
+    assert bad.exit_code == 2 and "must be [min, max]" in bad.output
     ok = runner.invoke(app, ["--config", str(SHIPPED), "--set", "seeds=3", "config", "--json"])
     assert ok.exit_code == 0 and '"seeds": 3' in ok.output

@@ -180,6 +180,9 @@ def network_cfgs(profile: Any) -> tuple[dict, dict]:
     actor = dict(base, distribution_cfg={"class_name": "rsl_rl.modules:GaussianDistribution",
                                          "init_std": float(getattr(profile, "init_std", INIT_STD)),
                                          "std_type": "scalar"})
+    std_range = getattr(profile, "std_range", None)
+    if std_range is not None:  # only when set, so runs without it keep their train_cfg (and hash)
+        actor["distribution_cfg"]["std_range"] = [float(x) for x in std_range]
     critic = dict(base)
     return actor, critic
 

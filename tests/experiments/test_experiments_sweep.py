@@ -183,3 +183,12 @@ def test_an_ablation_over_several_methods_sets_the_weights_of_each():
     with pytest.raises(CgxError, match="unknown method 'sac'"):
         plan_runs(dict(raw, ablations={"x": {"method": ["mc", "sac"]}}), "experiments.yaml", tasks=["box_push"],
                   methods=None, ablations=["x"], seeds=[0], profile="smoke", grid=[], runs_root="runs")
+
+
+def test_an_unset_added_profile_key_keeps_the_hash_and_a_set_one_changes_it():
+    (plain,) = _plan()
+    assert "std_range" not in plain.identity()["profile_cfg"]  # unset: hashes as before the key existed
+    (clamped,) = _plan(grid=["profiles.smoke.std_range=[0.1,0.25]"])
+    assert clamped.identity()["profile_cfg"]["std_range"] == [0.1, 0.25]
+    assert clamped.train_cfg["actor"]["distribution_cfg"]["std_range"] == [0.1, 0.25]
+    assert clamped.config_hash != plain.config_hash

@@ -25,6 +25,23 @@ def test_every_preset_builds_json_data_with_the_paper_ppo_numbers(method):
     assert "distribution_cfg" not in cfg["critic"]
 
 
+def test_std_range_reaches_the_actor_and_clamps_its_std():
+    from rsl_rl.modules import GaussianDistribution
+
+    assert "std_range" not in build_train_cfg("mc", ProfileConfig())["actor"]["distribution_cfg"]  # unset: rsl_rl's
+    dist_cfg = dict(build_train_cfg("mc", ProfileConfig(init_std=0.3, std_range=[0.1, 0.25]))["actor"]["distribution_cfg"])
+    assert dist_cfg.pop("class_name") == "rsl_rl.modules:GaussianDistribution" and dist_cfg["std_range"] == [0.1, 0.25]
+    import torch
+
+    dist = GaussianDistribution(3, **dist_cfg)
+    dist.update(torch.zeros(2, 3))
+    assert torch.allclose(dist.std, torch.full((2, 3), 0.25))  # init 0.3, clamped to the max
+    with torch.no_grad():
+        dist.std_param.fill_(0.01)
+    dist.update(torch.zeros(2, 3))
+    assert torch.allclose(dist.std, torch.full((2, 3), 0.1))
+
+
 def test_paper_profile_window_and_lstm_network():
     paper = default_config().profiles["paper"]
     cfg = build_train_cfg("mc+ws", paper)
