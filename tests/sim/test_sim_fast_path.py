@@ -20,7 +20,7 @@ import torch
 from cgx.sim.mdp import events, outcomes, rewards, rewards_fused
 from cgx.sim.vec_env import RewardTerm
 
-# every params dict the tasks use (task files) plus the tuning options (cgx.rl.tune)
+# every params dict the tasks use (task files) plus the tuning options (reports/tuning.md, first pass)
 VARIANTS = [
     ("object_velocity_to_goal", rewards.object_velocity_to_goal, {"max_speed": 1.0}),
     ("object_velocity_to_goal", rewards.object_velocity_to_goal, {"max_speed": 1.0, "min_speed": 0.0}),
@@ -86,7 +86,7 @@ def test_unknown_terms_and_params_take_the_generic_path(make):
 
 
 def test_params_edited_on_a_live_env_are_followed(make):
-    """cgx.rl.tune edits params after construction: the evaluator re-plans."""
+    """Tuning code may edit params after construction: the evaluator re-plans."""
     env = make("box_push", num_envs=4, seed=2)
     _roll(env, 3)
     ev = rewards_fused.RewardEvaluator()
