@@ -318,16 +318,18 @@ def _status(ctx, db, task, method, status, as_json):
 
     profiles = sorted({r["profile"] for r in rows})
     one_profile = len(profiles) == 1
-    title = f"{len(rows)} runs" + (f" (profile {profiles[0]})" if one_profile else "")
+    tasks = sorted({r["task"] for r in rows})
+    one_task = len(tasks) == 1  # a column that says the same on every row goes into the title
+    title = f"{len(rows)} run{'' if len(rows) == 1 else 's'}" + (f", {tasks[0]}" if one_task else "") + (f", profile {profiles[0]}" if one_profile else "")
     table = Table(title=title, box=box.SIMPLE_HEAD, collapse_padding=True, pad_edge=False,
                   caption="train: success of the training episodes at the last update; eval: of the "
                           "evaluation episodes (their number)")
-    cols = ["id", "task", "method", "seed"] + ([] if one_profile else ["profile"]) + [
+    cols = ["id"] + ([] if one_task else ["task"]) + ["method", "seed"] + ([] if one_profile else ["profile"]) + [
         "status", "updates", "sps", "train", "eval"]
     for col in cols:
         table.add_column(col, justify="right" if col in ("id", "seed", "updates", "sps") else "left",
                          no_wrap=col != "method", overflow="fold",
-                         min_width={"method": 12, "eval": 10, "sps": 5}.get(col))
+                         min_width={"method": 15, "eval": 10, "sps": 5}.get(col))
     colour = {"finished": "green", "running": "cyan", "failed": "red", "interrupted": "yellow", "pending": "white"}
 
     def pct(x):
@@ -335,7 +337,10 @@ def _status(ctx, db, task, method, status, as_json):
 
     for r in rows:
         sps = r["samples_per_s"]
-        cells = [str(r["id"]), r["task"], r["method"] + (f"/{r['variant']}" if r["variant"] else ""), str(r["seed"])]
+        # the variant under its method (a second line fits 80 columns); escaped: a grid variant
+        # such as "method.algorithm.x=[1,2]" is text, not rich markup
+        cells = [str(r["id"])] + ([] if one_task else [r["task"]])
+        cells += [escape(r["method"] + (f"\n{r['variant']}" if r["variant"] else "")), str(r["seed"])]
         cells += [] if one_profile else [r["profile"]]
         cells += [f"[{colour.get(r['shown_status'], 'white')}]{r['shown_status']}[/]",
                   f"{r['updates']}/{r['total_updates']}",

@@ -68,7 +68,9 @@ def test_run_trains_evaluates_skips_and_forces(here):
     status = cgx("-c", str(cfg), "status", "--json")
     rows = json.loads(status.output)
     assert [r["status"] for r in rows] == ["finished", "finished"] and rows[0]["eval_episodes"] == 4
-    assert cgx("-c", str(cfg), "ls").exit_code == 0
+    ls = cgx("-c", str(cfg), "ls")
+    assert ls.exit_code == 0 and "2 runs, toy_push, profile smoke" in ls.output  # one task: in the title
+    assert " task " not in ls.output and "finished" in ls.output
     # One run's progress: windows of --every updates, the window means of the logged metrics.
     prog = json.loads(cgx("-c", str(cfg), "status", "--run", str(rows[0]["id"]), "--every", "3", "--json").output)
     assert [p["updates"] for p in prog] == ["1-3", "4-4"]
