@@ -323,13 +323,15 @@ def _status(ctx, db, task, method, status, as_json):
     title = f"{len(rows)} run{'' if len(rows) == 1 else 's'}" + (f", {tasks[0]}" if one_task else "") + (f", profile {profiles[0]}" if one_profile else "")
     table = Table(title=title, box=box.SIMPLE_HEAD, collapse_padding=True, pad_edge=False,
                   caption="train: success of the training episodes at the last update; eval: of the "
-                          "evaluation episodes (their number)")
+                          "evaluation episodes (their number); sps: samples/s (shown from 90 columns "
+                          "when several tasks are listed)")
+    show_sps = one_task or console.width >= 90  # a narrow terminal keeps task and method readable
     cols = ["id"] + ([] if one_task else ["task"]) + ["method", "seed"] + ([] if one_profile else ["profile"]) + [
-        "status", "updates", "sps", "train", "eval"]
+        "status", "updates"] + (["sps"] if show_sps else []) + ["train", "eval"]
     for col in cols:
         table.add_column(col, justify="right" if col in ("id", "seed", "updates", "sps") else "left",
-                         no_wrap=col != "method", overflow="fold",
-                         min_width={"method": 15, "eval": 10, "sps": 5}.get(col))
+                         no_wrap=col not in ("task", "method"), overflow="fold",
+                         min_width={"method": 12, "eval": 10, "sps": 5}.get(col))
     colour = {"finished": "green", "running": "cyan", "failed": "red", "interrupted": "yellow", "pending": "white"}
 
     def pct(x):
@@ -343,9 +345,10 @@ def _status(ctx, db, task, method, status, as_json):
         cells += [escape(r["method"] + (f"\n{r['variant']}" if r["variant"] else "")), str(r["seed"])]
         cells += [] if one_profile else [r["profile"]]
         cells += [f"[{colour.get(r['shown_status'], 'white')}]{r['shown_status']}[/]",
-                  f"{r['updates']}/{r['total_updates']}",
-                  "-" if sps is None or (isinstance(sps, float) and math.isnan(sps)) else f"{sps / 1000:.1f}k",
-                  pct(r["train_success"]),
+                  f"{r['updates']}/{r['total_updates']}"]
+        if show_sps:
+            cells.append("-" if sps is None or (isinstance(sps, float) and math.isnan(sps)) else f"{sps / 1000:.1f}k")
+        cells += [pct(r["train_success"]),
                   f"{pct(r['eval_success'])} ({r['eval_episodes']})" if r["eval_episodes"] else "-"]
         table.add_row(*cells)
     console.print(table)
