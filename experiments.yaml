@@ -186,6 +186,17 @@ ablations:
       weights.initial: {task: 0.1, exploration: 0.75}
       weights.window: [0.16666666666666666, 0.5]
       profiles.cpu.updates: 900
+  exploration-led-capped:
+    # exploration-led with the actor's action std clamped to [0.1, 0.2] and 1200 updates (the
+    # handover still at updates 150..450). Without the clamp the std grows from 0.2 to 0.5 once the
+    # task head leads and training success falls back (reports/tuning.md, fourth pass).
+    method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
+    description: "not the paper's weights: exploration-led, action std clamped to [0.1, 0.2], window updates 150..450 of 1200"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.125, 0.375]
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
   exploration-first:
     method: mc+ws
     description: "diagnostic, not the paper's method: exploration leads (0.75) and hands over to the task (0.1 -> 0.75) in the window"
