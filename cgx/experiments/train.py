@@ -257,6 +257,31 @@ class _Recorder:
         self.episodes = 0
         self.outcome_counts = {}
 
+    def loop_state(self) -> dict:
+        """What the training loop carries from one update to the next besides the models: the env's
+        episodes in progress, rsl_rl's logger buffers and the success window. Saved with every
+        checkpoint, so a resumed run gives the numbers an uninterrupted one gives."""
+        logger, env = self.runner.logger, self.runner.env
+        return {"env": env.state_dict() if hasattr(env, "state_dict") else None,
+                "logger": {"rewbuffer": list(logger.rewbuffer), "lenbuffer": list(logger.lenbuffer),
+                           "cur_reward_sum": logger.cur_reward_sum.clone(),
+                           "cur_episode_length": logger.cur_episode_length.clone()},
+                "successes": list(self.successes)}
+
+    def load_loop_state(self, loop: dict | None) -> None:
+        """Restore :meth:`loop_state` (a checkpoint without it, from before it existed: fresh episodes)."""
+        if not loop:
+            return
+        logger, env = self.runner.logger, self.runner.env
+        if loop.get("env") is not None and hasattr(env, "load_state_dict"):
+            env.load_state_dict(loop["env"])
+        lg = loop["logger"]
+        logger.rewbuffer.extend(lg["rewbuffer"])
+        logger.lenbuffer.extend(lg["lenbuffer"])
+        logger.cur_reward_sum.copy_(lg["cur_reward_sum"])
+        logger.cur_episode_length.copy_(lg["cur_episode_length"])
+        self.successes.extend(loop["successes"])
+
     def save(self, path: str | None = None, infos: dict | None = None) -> None:
         update = self.runner.current_learning_iteration + 1
         total = self.spec.total_updates
@@ -266,6 +291,7 @@ class _Recorder:
         saved["iter"] = update - 1
         saved["infos"] = {"updates": update, "config_hash": self.spec.config_hash, "rng": _rng_state(),
                           "run": self.spec.key}
+        saved["loop"] = self.loop_state()
         ck.atomic_torch_save(saved, ck.checkpoint_path(self.spec.run_dir, update))
         self.last_saved = update
 
@@ -331,6 +357,8 @@ def _train(spec: RunSpec, db_path: str | Path, *, env_factory: Callable | None =
                 _set_rng_state(loaded.get("infos", {}).get("rng"))
             recorder = _Recorder(runner, store, spec, start, prev_seconds, prof.save_interval,
                                  samples_per_update, on_update)
+            if latest is not None:
+                recorder.load_loop_state(loaded.get("loop"))
             t0 = time.perf_counter()
             runner.learn(num_learning_iterations=spec.total_updates - start)
             seconds = time.perf_counter() - t0

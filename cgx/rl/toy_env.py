@@ -164,6 +164,21 @@ class ToyPushEnv:
         rewards = (groups * self.group_weights).sum(-1)
         return self.get_observations(), rewards, dones.long(), extras
 
+    _STATE = ("hand", "hand_vel", "block", "block_start", "goal", "block_vel", "contact_offset", "last_action",
+              "episode_length_buf", "completion_time", "group_sums", "group_weights")
+
+    def state_dict(self) -> dict[str, Any]:
+        """The episodes in progress and the sampling generator (a resumed run continues them)."""
+        return {"num_envs": self.num_envs, "generator": self.generator.get_state(),
+                **{k: getattr(self, k).clone() for k in self._STATE}}
+
+    def load_state_dict(self, d: dict[str, Any]) -> None:
+        if d.get("num_envs") != self.num_envs:
+            raise ValueError(f"env state for num_envs = {d.get('num_envs')!r}, this env has {self.num_envs!r}")
+        self.generator.set_state(d["generator"])
+        for k in self._STATE:
+            getattr(self, k).copy_(d[k])  # in place: rsl_rl's runner may hold episode_length_buf
+
     def close(self) -> None:
         """Nothing to release (torch tensors only); present for symmetry with the MuJoCo envs."""
 

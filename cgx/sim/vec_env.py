@@ -874,6 +874,65 @@ class CgxVecEnv(VecEnv):
         self._obj_body_mass0_np = np.stack(self.obj_body_mass0)
         self._obj_body_inertia0_np = np.stack(self.obj_body_inertia0)
 
+    # ------------------------------------------------------------------ checkpointing
+    # the per-env buffers an episode in progress lives in (numpy views of the torch buffers)
+    _EPISODE_BUFFERS = ("raw", "act", "prev", "max_tilt", "first_entry", "collided", "tipped", "goal",
+                        "target_idx", "target_local", "target_on_door", "obj_start", "goal_dist0",
+                        "obj_mass", "obj_friction", "ep_sums", "limit_frac_sum")
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything that changes while the env runs, as copies: the physics state, the episode
+        buffers and counters, the per-env randomised model values, the sampling generator, the
+        current observations and group weights.
+
+        Why: a training run that resumes from a checkpoint continues the same episodes, so it gives
+        the same numbers as one that was never interrupted (``cgx.experiments.train`` saves this
+        with every checkpoint). :meth:`load_state_dict` restores it on an env built with the same
+        task, objects, number of envs and seed.
+        """
+        nb = self._np
+        views = self._model_views
+        m_i, i_i = self._model_index
+        d: dict[str, Any] = {
+            "num_envs": self.num_envs, "nstate": self.nstate, "task": self.spec.name,
+            "state": self.state.copy(), "episode_length": self.episode_length_buf.numpy().copy(),
+            "contact": self._contact_np.copy(), "buffers": {k: nb[k].copy() for k in self._EPISODE_BUFFERS},
+            "friction": [fv[fr].copy() for fv, _, _, fr in views],
+            "mass": np.stack([mv[m_i] for _, mv, _, _ in views]),
+            "inertia": np.stack([iv[i_i] for _, _, iv, _ in views]),
+            "generator": self.gen.get_state(), "group_weights": self.group_weights.clone(),
+            "physics_resets_total": self.physics_resets_total,
+            "yaw_cs": tuple(x.copy() for x in self._yaw_cs_np),
+            "obs": {k: v.clone() for k, v in self._obs.items()},
+        }
+        if self.kind == "door":
+            d["door"] = {"lever": self._door_lever.copy(), "kxv": self._door_kxv.copy(), "kv": self._door_kv.copy()}
+        return d
+
+    def load_state_dict(self, d: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict` in place (the buffers keep their identity: views stay valid)."""
+        for key, mine in (("task", self.spec.name), ("num_envs", self.num_envs), ("nstate", self.nstate)):
+            if d.get(key) != mine:
+                raise ValueError(f"env state for {key} = {d.get(key)!r}, this env has {mine!r}")
+        nb = self._np
+        self.state[:] = d["state"]
+        self.episode_length_buf.numpy()[:] = d["episode_length"]
+        self._contact_np[:] = d["contact"]
+        for k in self._EPISODE_BUFFERS:
+            nb[k][:] = d["buffers"][k]
+        m_i, i_i = self._model_index
+        for (fv, mv, iv, fr), f, m, i in zip(self._model_views, d["friction"], d["mass"], d["inertia"]):
+            fv[fr], mv[m_i], iv[i_i] = f, m, i
+        self.gen.set_state(d["generator"])
+        self.group_weights = d["group_weights"].clone()
+        self.physics_resets_total = int(d["physics_resets_total"])
+        if self.kind == "door":
+            self._door_lever[:], self._door_kxv[:], self._door_kv[:] = d["door"]["lever"], d["door"]["kxv"], d["door"]["kv"]
+        self._update_derived()
+        # as the last step left them (a reset env's rows there came from the partial derived pass)
+        self._yaw_cs_np = tuple(x.copy() for x in d["yaw_cs"])
+        self._obs = TensorDict({k: v.clone() for k, v in d["obs"].items()}, batch_size=[self.num_envs])
+
     # ------------------------------------------------------------------ benchmarking
     def raw_rollout_seconds(self, steps: int) -> float:
         """Seconds for ``steps`` control steps of bare ``mujoco.rollout`` on the same models/buffers."""

@@ -145,3 +145,50 @@ def test_a_second_sweep_leaves_a_run_in_progress_to_its_owner(tmp_path):
         (run,) = s.select_runs()
         assert run["status"] == "finished" and run["updates"] == total and run["resumes"] == 0
         assert len(s.episodes_df()) == 4
+
+
+def test_a_resumed_run_gives_the_numbers_of_an_uninterrupted_one(tmp_path):
+    """The checkpoint carries the env's episodes in progress, the RNG states and the logger buffers,
+    so a run that crashed after checkpoint 3 and resumed ends with the same weights and the same
+    per-update metrics as one that ran straight through (same seed, config and threads)."""
+    import torch
+
+    from cgx.config import read_yaml
+    from cgx.experiments import checkpoints as ck
+    from cgx.experiments.sweep import plan_runs
+    from cgx.experiments.train import store_config, train
+
+    cfg = write_config(tmp_path, updates=6, save_interval=3, num_envs=16)
+    raw = read_yaml(cfg)
+
+    def run(root: Path, crash_at: int | None):
+        (spec,) = plan_runs(raw, str(cfg), tasks=["toy_push"], methods=["mc+ws"], ablations=None, seeds=[0],
+                            profile="smoke", grid=[], runs_root=str(root / "runs"))
+        db = root / "results.sqlite"
+        with Store(db) as s:
+            spec.run_id, _ = s.register_run(task=spec.task, method=spec.method, variant=spec.variant, seed=0,
+                                            profile=spec.profile, config=store_config(spec),
+                                            config_hash=spec.config_hash, total_updates=6, run_dir=spec.run_dir)
+
+        def crash(info):
+            if info["update"] == crash_at:
+                raise RuntimeError("simulated crash")
+
+        if crash_at is not None:
+            with pytest.raises(RuntimeError, match="simulated crash"):
+                train(spec, db, on_update=crash)
+            assert max(ck.list_checkpoints(spec.run_dir)) == 3
+        assert train(spec, db)["resumed_from"] == (3 if crash_at else 0)
+        with Store(db) as s:
+            m = s.metrics_df().drop(columns=["run_id"])
+        m = m[~m["name"].isin(["samples_per_s", "loss/learning_time", "loss/collection_time"])]
+        weights = torch.load(ck.checkpoint_path(spec.run_dir, 6), weights_only=False)["actor_state_dict"]
+        return m.sort_values(["update", "name"]).reset_index(drop=True), weights
+
+    (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()
+    straight, w_straight = run(tmp_path / "a", None)
+    resumed, w_resumed = run(tmp_path / "b", 4)
+    assert all(torch.equal(w_straight[k], w_resumed[k]) for k in w_straight)
+    import pandas as pd
+
+    pd.testing.assert_frame_equal(straight, resumed)

@@ -84,6 +84,41 @@ def test_same_seed_same_observations_for_100_steps(make):
     assert not torch.equal(a, c)
 
 
+@pytest.mark.parametrize("task", ["box_push", "chair_transport", "dishwasher_open"])
+def test_a_restored_state_continues_the_same_episodes(make, task):
+    """state_dict / load_state_dict (what a resumed training run uses): a second env, run
+    differently and then given the first one's state, steps exactly as the first one does,
+    through resets (0.5 s episodes) and a round trip through torch.save."""
+    import io
+
+    g = torch.Generator().manual_seed(5)
+    acts = [torch.rand(6, 10, generator=g) * 2 - 1 for _ in range(70)]
+    a = make(task, num_envs=6, seed=11, episode_length_s=0.5)
+    b = make(task, num_envs=6, seed=11, episode_length_s=0.5)
+    for t in range(30):
+        a.step(acts[t])
+    for t in range(7):
+        b.step(-acts[t])
+    buf = io.BytesIO()
+    torch.save(a.state_dict(), buf)
+    buf.seek(0)
+    b.load_state_dict(torch.load(buf, weights_only=False))
+    assert torch.equal(a.get_observations()["critic"], b.get_observations()["critic"])
+    ended = 0
+    for t in range(30, 70):
+        oa, ra, da, ea = a.step(acts[t])
+        ob, rb, db, eb = b.step(acts[t])
+        assert torch.equal(oa["critic"], ob["critic"]) and torch.equal(ra, rb) and torch.equal(da, db)
+        assert torch.equal(ea["reward_groups"], eb["reward_groups"]) and ea["log"] == eb["log"]
+        for k, v in ea["episodes"].items():  # completion time is NaN where the goal was never reached
+            w = eb["episodes"][k]
+            assert torch.equal(v, w) or (v.is_floating_point() and torch.allclose(v, w, rtol=0, atol=0, equal_nan=True)), k
+        ended += len(ea["episodes"]["env_ids"])
+    assert ended >= 6  # the window crossed episode ends (and their resets)
+    with pytest.raises(ValueError, match="num_envs"):
+        make(task, num_envs=3, seed=11).load_state_dict(a.state_dict())
+
+
 def test_forced_nan_resets_that_env_only(make, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # MuJoCo writes its instability warning to ./MUJOCO_LOG.TXT
     a, b = make("box_push", num_envs=4, seed=7), make("box_push", num_envs=4, seed=7)
