@@ -93,8 +93,8 @@ def test_a_restored_state_continues_the_same_episodes(make, task):
 
     g = torch.Generator().manual_seed(5)
     acts = [torch.rand(6, 10, generator=g) * 2 - 1 for _ in range(70)]
-    a = make(task, num_envs=6, seed=11, episode_length_s=0.5)
-    b = make(task, num_envs=6, seed=11, episode_length_s=0.5)
+    a = make(task, num_envs=6, seed=11, episode_length_s=0.5, sim_threads=2)  # threads as a cpu-profile run
+    b = make(task, num_envs=6, seed=11, episode_length_s=0.5, sim_threads=2)
     for t in range(30):
         a.step(acts[t])
     for t in range(7):
