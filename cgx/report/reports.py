@@ -159,10 +159,26 @@ def build_table(store: Store, sel: Selection) -> Report:
 # ---------------------------------------------------------------------------------------------
 
 
+CURVE_POINTS = 200  # per curve at most: a 1200-update sweep of 40 runs stays a small CSV
+
+
+def curve_updates(updates, max_points: int = CURVE_POINTS) -> np.ndarray:
+    """The updates a training curve shows: all of them up to ``max_points``, else every k-th one
+    (k = ceil(n / max_points)) and always the last, so the CSV holds exact values at the updates it
+    lists (decimated, not smoothed)."""
+    u = np.sort(np.asarray(list(updates)))
+    if len(u) <= max_points:
+        return u
+    k = -(-len(u) // max_points)
+    keep = u[k - 1::k]
+    return keep if keep[-1] == u[-1] else np.append(keep, u[-1])
+
+
 def build_curves(store: Store, sel: Selection) -> Report:
     """Success rate and each group's return against samples. The group return is the env's
     episode sum (``log/Episode_Group/<g>``, mean over the episodes that ended in the update) where
-    logged, else the mean per-step group reward (``reward/<g>``)."""
+    logged, else the mean per-step group reward (``reward/<g>``). At most CURVE_POINTS updates
+    per curve (:func:`curve_updates`)."""
     wanted = ["success_rate", "samples"] + [f"{p}{g}" for g in WEIGHT_GROUPS for p in (EPISODE_GROUP, "reward/")]
     m = store.metrics(sel, names=wanted)
     present = set(m["name"])
@@ -182,6 +198,7 @@ def build_curves(store: Store, sel: Selection) -> Report:
     data = pd.concat([g.mean().rename("mean"), g.std(ddof=1).rename("std"), g.count().rename("n_seeds")],
                      axis=1).reset_index()
     data = data.rename(columns={"name": "metric"})
+    data = data[data["update"].isin(curve_updates(data["update"].unique()))]
     if use_samples:
         xs = m[m["name"] == "samples"].groupby(GROUP + ["update"])["value"].mean().rename("x").reset_index()
         data = data.merge(xs, on=GROUP + ["update"], how="left")

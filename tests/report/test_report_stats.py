@@ -95,3 +95,13 @@ def test_seed_rates_then_mean_and_std_over_seeds():
     assert agg["completion_time_mean"] == pytest.approx(5.0)
     one = stats.over_seeds(per_seed[per_seed["seed"] == 0], ["success"]).iloc[0]
     assert one["success_mean"] == 0.75 and np.isnan(one["success_std"])  # one seed: std undefined
+
+
+def test_curve_updates_keep_every_kth_and_the_last():
+    from cgx.report.reports import curve_updates
+
+    assert curve_updates(range(1, 11), 200).tolist() == list(range(1, 11))  # short runs: every update
+    kept = curve_updates(range(1, 1201), 200)
+    assert len(kept) == 200 and kept[0] == 6 and kept[-1] == 1200 and set(np.diff(kept)) == {6}
+    odd = curve_updates(range(1, 1202), 200)  # k = 7: 171 multiples of 7, then the last update
+    assert odd[-1] == 1201 and odd[-2] == 1197 and len(odd) == 172
