@@ -149,6 +149,9 @@ CURVE_TITLES = {
 }
 
 
+VARIANT_STYLES = ((0, (4, 1.5)), (0, (1, 1)), (0, (4, 1.5, 1, 1.5)), (0, (7, 2)), (0, (2, 2)))
+
+
 @styled
 def curves(data: pd.DataFrame, metrics: Sequence[str], x_label: str, subtitles: dict[str, str]):
     """Rows: tasks; columns: metrics; one line per method (mean over seeds) with a ±std band."""
@@ -156,9 +159,14 @@ def curves(data: pd.DataFrame, metrics: Sequence[str], x_label: str, subtitles: 
     fig = new_figure(1.9 * len(metrics) + 0.4, 1.75 * len(tasks) + 0.6)
     axes = fig.subplots(len(tasks), len(metrics), squeeze=False)
     labels = list(dict.fromkeys(data["label"]))
-    colours = {}
-    for k, (lab, m, v) in enumerate(dict.fromkeys(zip(data["label"], data["method"], data["variant"]))):
-        colours[lab] = method_colour(m, v, k)
+    # colour: the method (one colour per method whatever the variant); line style: the variant, so
+    # an ablation over several methods reads as one dash pattern in the methods' colours
+    colours, styles = {}, {}
+    groups = list(dict.fromkeys(zip(data["label"], data["method"], data["variant"])))
+    variants = list(dict.fromkeys(v for _, _, v in groups if v))
+    for k, (lab, m, v) in enumerate(groups):
+        colours[lab] = method_colour(m, "", k)
+        styles[lab] = "-" if not v else VARIANT_STYLES[variants.index(v) % len(VARIANT_STYLES)]
     for r, task in enumerate(tasks):
         for c, metric in enumerate(metrics):
             ax = axes[r][c]
@@ -169,7 +177,7 @@ def curves(data: pd.DataFrame, metrics: Sequence[str], x_label: str, subtitles: 
                 if s.empty:
                     continue
                 sd = s["std"].fillna(0.0).to_numpy()
-                ax.plot(s["x"], s["mean"], color=colours[lab], lw=1.1, label=lab)
+                ax.plot(s["x"], s["mean"], color=colours[lab], ls=styles[lab], lw=1.1, label=lab)
                 ax.fill_between(s["x"], s["mean"] - sd, s["mean"] + sd, color=colours[lab], alpha=0.18, lw=0)
             if metric == "success_rate":
                 ax.set_ylim(-0.02, 1.02)
