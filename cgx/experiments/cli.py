@@ -320,7 +320,8 @@ def _status(ctx, db, task, method, status, as_json):
     one_profile = len(profiles) == 1
     tasks = sorted({r["task"] for r in rows})
     one_task = len(tasks) == 1  # a column that says the same on every row goes into the title
-    title = f"{len(rows)} run{'' if len(rows) == 1 else 's'}" + (f", {tasks[0]}" if one_task else "") + (f", profile {profiles[0]}" if one_profile else "")
+    title = (f"{len(rows)} run{'' if len(rows) == 1 else 's'}" + (f", {tasks[0]}" if one_task else "")
+             + (f", profile {profiles[0]}" if one_profile else ""))
     table = Table(title=title, box=box.SIMPLE_HEAD, collapse_padding=True, pad_edge=False,
                   caption="train: success of the training episodes at the last update; eval: of the "
                           "evaluation episodes (their number); sps: samples/s (shown from 90 columns "
