@@ -50,6 +50,8 @@ tasks:
   #   failure_penalty    task reward -penalty on the step an episode fails (collision or tipover)
   #   robot_start        around (any bearing from the object) or behind (within +-robot_start_deg of
   #                      the object's far side from the goal: pushing straight ahead is progress)
+  #   contact_sharp_std  null (the exploration kernel exp(-d / 0.5)) or a length s: the mean of that
+  #                      and exp(-d / s), which peaks on the candidates instead of their centre
   box_push:
     sets: [boxes]
     episode_length_s: 20.0
@@ -197,6 +199,33 @@ ablations:
       weights.window: [0.125, 0.375]
       profiles.cpu.updates: 1200
       profiles.cpu.std_range: [0.1, 0.2]
+  exploration-led-capped-long:
+    # chairs (reports/tuning.md, fifth pass): exploration-led-capped with the exploration phase four
+    # times as long. At updates 150..450 the chair runs' hook got no closer than ~0.5 m to its target
+    # (boxes: 0.32 m) before the task head took over; here exploration leads until update 600 and
+    # hands over by 1200 of 2400 (the 60-minute chair budget).
+    method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
+    tasks: [chair_transport]
+    description: "not the paper's weights: exploration-led-capped, window updates 600..1200 of 2400"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.25, 0.5]
+      profiles.cpu.updates: 2400
+      profiles.cpu.std_range: [0.1, 0.2]
+  chair-sharp-contact:
+    # exploration-led-capped on chairs with a sharp exploration kernel added to the broad one:
+    # the actor does not see which candidate was sampled, so with exp(-d / 0.5) alone its best
+    # hook position is the candidates' centre, under the seat between the legs, where it touches
+    # nothing (reports/tuning.md, fifth pass). The mean with exp(-d / 0.1) peaks on the candidates.
+    method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
+    tasks: [chair_transport]
+    description: "exploration-led-capped, exploration reward the mean of exp(-d / 0.5) and exp(-d / 0.1)"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.125, 0.375]
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      tasks.chair_transport.contact_sharp_std: 0.1
   exploration-first:
     method: mc+ws
     description: "diagnostic, not the paper's method: exploration leads (0.75) and hands over to the task (0.1 -> 0.75) in the window"

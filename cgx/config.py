@@ -159,6 +159,10 @@ class TaskConfig:
     """``around``: the robot starts at any bearing from the object; ``behind``: on the object's far
     side from the goal, within +-``robot_start_deg``, so pushing straight ahead moves it to the goal."""
     robot_start_deg: float = 45.0
+    contact_sharp_std: float | None = None
+    """Exploration kernel: None, exp(-d / 0.5) (the task file's); a length (m), the mean of that and
+    exp(-d / contact_sharp_std), so that the candidates themselves, not their centre, are where the
+    reward peaks (see cgx.sim.mdp.rewards.ee_contact_tracking)."""
 
 
 @dataclass
@@ -406,6 +410,9 @@ def _validate(cfg: Config) -> None:
             _check(t.friction[0] > 0, f, f"tasks.{name}.friction", list(t.friction), "friction must be positive")
         _check(t.failure_penalty >= 0, f, f"tasks.{name}.failure_penalty", t.failure_penalty,
                "must be >= 0 (it is subtracted on a failing step)")
+        if t.contact_sharp_std is not None:
+            _check(t.contact_sharp_std > 0, f, f"tasks.{name}.contact_sharp_std", t.contact_sharp_std,
+                   "must be a positive length in m (or null)")
     c = cfg.assets.contacts
     _check(c.count >= 1, f, "assets.contacts.count", c.count, "must be at least 1")
     for sname in ("boxes", "chairs_procedural", "chairs_ikea_style", "dishwasher"):

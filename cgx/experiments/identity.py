@@ -25,9 +25,9 @@ from cgx.errors import CgxError
 # Profile fields that never change what training computes: how fast it goes (threads), how often
 # it checkpoints, how many evaluation episodes follow. Changing them must not force a retrain.
 EXECUTION_ONLY = ("torch_threads", "sim_threads", "save_interval", "eval_episodes")
-# Profile fields added after runs were stored: unset (None), they are left out of the hash, so a
-# finished run keeps its identity.
-ADDED_OPTIONAL = ("std_range",)
+# Profile and task fields added after runs were stored: unset (None), they are left out of the hash,
+# so a finished run keeps its identity.
+ADDED_OPTIONAL = ("std_range", "contact_sharp_std")
 
 
 @dataclass
@@ -77,7 +77,7 @@ class RunSpec:
 
 def identity_dict(cfg: Config, task: str, method: str, overrides: dict, train_cfg: dict) -> dict:
     d = cfg.to_dict()
-    task_cfg = d["tasks"].get(task, {})
+    task_cfg = {k: v for k, v in d["tasks"].get(task, {}).items() if not (k in ADDED_OPTIONAL and v is None)}
     profile = {k: v for k, v in d["profiles"][cfg.profile].items()
                if k not in EXECUTION_ONLY and not (k in ADDED_OPTIONAL and v is None)}
     return {

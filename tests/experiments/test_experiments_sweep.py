@@ -192,3 +192,6 @@ def test_an_unset_added_profile_key_keeps_the_hash_and_a_set_one_changes_it():
     assert clamped.identity()["profile_cfg"]["std_range"] == [0.1, 0.25]
     assert clamped.train_cfg["actor"]["distribution_cfg"]["std_range"] == [0.1, 0.25]
     assert clamped.config_hash != plain.config_hash
+    assert "contact_sharp_std" not in plain.identity()["task_cfg"]  # a task key added later, the same way
+    (sharp,) = _plan(grid=["tasks.box_push.contact_sharp_std=0.1"])
+    assert sharp.identity()["task_cfg"]["contact_sharp_std"] == 0.1 and sharp.config_hash != plain.config_hash

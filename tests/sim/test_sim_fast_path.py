@@ -29,6 +29,8 @@ VARIANTS = [
     ("object_position_tracking", rewards.object_position_tracking, {"std": 1.0, "relative": True}),
     ("object_position_tracking", rewards.object_position_tracking, {"std": 0.7, "relative": False}),
     ("ee_contact_tracking", rewards.ee_contact_tracking, {"std": 0.5}),
+    ("ee_contact_tracking", rewards.ee_contact_tracking, {"std": 0.5, "sharp_std": 0.1}),
+    ("ee_contact_tracking", rewards.ee_contact_tracking, {"std": 0.5, "sharp_std": None}),
     ("base_action_rate", rewards.action_rate, {"dims": slice(0, 4)}),
     ("arm_action_rate", rewards.action_rate, {"dims": slice(4, 10)}),
     ("some_action_rate", rewards.action_rate, {"dims": [0, 3, 7]}),

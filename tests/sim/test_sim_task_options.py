@@ -62,10 +62,26 @@ def test_friction_relative_tracking_and_failure_penalty(sim_assets):
     plain.close()
 
 
+
+def test_contact_sharp_std_reaches_the_exploration_term_of_a_live_env(sim_assets):
+    from cgx.sim.tasks import make_env
+
+    cfg, root = sim_assets
+    env = make_env("chair_transport", _with(cfg, "chair_transport", contact_sharp_std=0.1), 4, 0, assets_root=root)
+    term = next(t for t in env.spec.rewards if t.name == "ee_contact_tracking")
+    assert term.params == {"std": 0.5, "sharp_std": 0.1}
+    env.step(torch.zeros(4, 10))
+    d = (env.ee_pos - env.target_pos).norm(dim=1)
+    row = env._rewards.rows(env, env.spec.rewards)[[t.name for t in env.spec.rewards].index("ee_contact_tracking")]
+    assert np.allclose(row, 0.5 * torch.exp(-d / 0.5).numpy() + 0.5 * torch.exp(-d / 0.1).numpy())
+    env.close()
+
+
 @pytest.mark.parametrize("key, value, needle", [
     ("failure_penalty", -1.0, "tasks.box_push.failure_penalty"),
     ("robot_start", "nearby", "tasks.box_push.robot_start"),
     ("friction", [0.6, 0.2], "tasks.box_push.friction"),
+    ("contact_sharp_std", 0.0, "tasks.box_push.contact_sharp_std"),
 ])
 def test_bad_task_options_name_the_key(key, value, needle):
     raw = read_yaml(default_config_path())

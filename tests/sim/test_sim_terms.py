@@ -41,7 +41,27 @@ def test_position_and_contact_tracking_kernels():
     assert torch.allclose(out, T(1.0, math.exp(-1.0), math.exp(-2.0)))
     # the kernel still pays at arm's length (why it was chosen)
     assert out[2] > 0.1
+    mixed = rewards.ee_contact_tracking(env, std=0.5, sharp_std=0.1)
+    assert torch.allclose(mixed, T(1.0, 0.5 * math.exp(-1.0) + 0.5 * math.exp(-5.0), 0.5 * math.exp(-2.0) + 0.5 * math.exp(-10.0)))
 
+
+def test_sharp_contact_kernel_peaks_on_the_candidates_not_their_centre():
+    """The actor does not see the sampled candidate, so it maximises the reward averaged over all of
+    them. Eight candidates on a 0.3 m circle (a chair's legs and seat edges from above): the broad
+    kernel alone pays best at the centre (empty space under the seat), the mixed one on a candidate."""
+    ang = torch.arange(8, dtype=torch.float64) * (math.pi / 4)
+    cands = torch.stack([0.3 * torch.cos(ang), 0.3 * torch.sin(ang), torch.full((8,), 0.3, dtype=torch.float64)], 1)
+    g = torch.linspace(-0.4, 0.4, 41, dtype=torch.float64)
+    grid = torch.stack(torch.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2)
+
+    def best(**kw):
+        pay = torch.stack([rewards.ee_contact_tracking(SimpleNamespace(ee_pos=torch.cat([xy, T(0.3)]).expand(8, 3), target_pos=cands), **kw).mean()
+                           for xy in grid])
+        x = grid[int(pay.argmax())]
+        return float((cands[:, :2] - x).norm(dim=1).min())  # distance from the best spot to the nearest candidate
+
+    assert best(std=0.5) > 0.25  # the centre
+    assert best(std=0.5, sharp_std=0.1) < 0.02  # a candidate
 
 def test_relative_position_tracking_is_zero_until_the_object_moves():
     err = torch.stack([T(1.5, 0, 0), T(1.0, 0, 0), T(0, 2.0, 0)])

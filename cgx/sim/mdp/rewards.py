@@ -40,9 +40,21 @@ def object_position_tracking(env, std: float = 1.0, relative: bool = False) -> t
     return 1.0 - torch.tanh(d / std)
 
 
-def ee_contact_tracking(env, std: float = 0.5) -> torch.Tensor:
-    """exp(-d / std) of the distance d from the hook (site ``ee``) to the sampled contact point."""
-    return torch.exp(-(env.ee_pos - env.target_pos).norm(dim=1) / std)
+def ee_contact_tracking(env, std: float = 0.5, sharp_std: float | None = None) -> torch.Tensor:
+    """exp(-d / std) of the distance d from the hook (site ``ee``) to the sampled contact point.
+
+    ``sharp_std``: the mean of exp(-d / std) and exp(-d / sharp_std) instead. Why: the actor does not
+    observe which candidate was sampled (the paper gives it to the critic only), so the best it can
+    do is the hook position that maximises the reward averaged over the object's candidates. With
+    the broad kernel alone that position is near the candidates' centre: on a box it lies inside
+    the box (the hook presses on a face), on a chair under the seat, between the legs, touching
+    nothing. A sharp second kernel moves the optimum onto the candidates (reports/tuning.md, fifth
+    pass) while the broad one keeps paying at arm's length.
+    """
+    if sharp_std is None:
+        return torch.exp(-(env.ee_pos - env.target_pos).norm(dim=1) / std)
+    d = (env.ee_pos - env.target_pos).norm(dim=1)
+    return 0.5 * torch.exp(-d / std) + 0.5 * torch.exp(-d / sharp_std)
 
 
 def action_rate(env, dims: slice | list[int]) -> torch.Tensor:

@@ -91,10 +91,17 @@ def _position_tracking(env, slot: Slot, std: float = 1.0, relative: bool = False
         np.subtract(1.0, slot.row, out=slot.row)
 
 
-def _ee_contact_tracking(env, slot: Slot, std: float = 0.5) -> None:
+def _ee_contact_tracking(env, slot: Slot, std: float = 0.5, sharp_std: float | None = None) -> None:
     x, xt = slot.buf(env.num_envs)
-    np.divide(np.negative(env._ee_target_distance()), std, out=x)
+    d = env._ee_target_distance()
+    np.divide(np.negative(d), std, out=x)
     torch.exp(xt, out=slot.row_t)
+    if sharp_std is not None:  # 0.5 * exp(-d / std) + 0.5 * exp(-d / sharp_std), as the term's torch ops
+        np.divide(np.negative(d), sharp_std, out=x)
+        torch.exp(xt, out=xt)
+        np.multiply(slot.row, 0.5, out=slot.row)
+        np.multiply(x, 0.5, out=x)
+        np.add(slot.row, x, out=slot.row)
 
 
 def _action_rate(env, slot: Slot, dims: slice | list[int]) -> None:
@@ -133,7 +140,7 @@ def _failure_termination(env, slot: Slot) -> None:
 KERNELS: dict[Callable, Kernel] = {
     rewards.object_velocity_to_goal: Kernel(_velocity_to_goal, {"max_speed": _num, "min_speed": lambda x: x is None or _num(x)}),
     rewards.object_position_tracking: Kernel(_position_tracking, {"std": _num, "relative": lambda x: isinstance(x, bool)}),
-    rewards.ee_contact_tracking: Kernel(_ee_contact_tracking, {"std": _num}),
+    rewards.ee_contact_tracking: Kernel(_ee_contact_tracking, {"std": _num, "sharp_std": lambda x: x is None or _num(x)}),
     rewards.action_rate: Kernel(_action_rate, {"dims": _dims}, required=("dims",)),
     rewards.hook_height: Kernel(_hook_height, {"min_height": _num}),
     rewards.action_limits: Kernel(_action_limits, {}),

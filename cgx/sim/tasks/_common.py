@@ -33,7 +33,8 @@ def apply_task_options(spec, tcfg):
     ``friction`` replaces the object friction range; ``position_tracking: relative`` switches the
     object position term to its relative form; ``failure_penalty`` > 0 adds the task-group term
     ``failure_termination`` worth -penalty on the failing step (weight -penalty / dt, as every term
-    is scaled by dt); ``robot_start: behind`` starts the robot on the object's far side from the goal.
+    is scaled by dt); ``robot_start: behind`` starts the robot on the object's far side from the goal;
+    ``contact_sharp_std`` adds a sharp exploration kernel to the broad one.
     Why these are options and not the defaults: reports/tuning.md.
     """
     from cgx.sim import scene as S
@@ -51,6 +52,10 @@ def apply_task_options(spec, tcfg):
                 t.params = dict(t.params, relative=True)
     if tcfg.robot_start == "behind":
         spec.robot_behind_deg = float(tcfg.robot_start_deg)
+    if tcfg.contact_sharp_std is not None:
+        for t in spec.rewards:
+            if t.name == "ee_contact_tracking":
+                t.params = dict(t.params, sharp_std=float(tcfg.contact_sharp_std))
     if tcfg.failure_penalty:
         spec.rewards = [*spec.rewards, RewardTerm("failure_termination", R.failure_termination,
                                                   -float(tcfg.failure_penalty) / S.CONTROL_DT, "task")]
