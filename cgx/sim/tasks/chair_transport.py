@@ -3,6 +3,11 @@
 The same reward terms and weights as box pushing (see box_push.py for the kernels and why); chairs
 tip over, so ``tipover`` (tilt > 35 degrees) ends the episode. Which asset sets form the training
 set comes from ``tasks.chair_transport.sets`` in experiments.yaml (paper: 100 procedural + 15 IKEA).
+
+``tasks.chair_transport.contact_sharp_std`` adds a sharp kernel to the exploration term (the mean of
+exp(-d / 0.5) and exp(-d / s)). The actor does not see which candidate was sampled, so it can only
+maximise the reward averaged over the chair's candidates; with the broad kernel alone that optimum is
+the candidates' centre, under the seat between the legs, where the hook touches nothing.
 """
 
 from __future__ import annotations
