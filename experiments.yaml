@@ -226,6 +226,18 @@ ablations:
       profiles.cpu.updates: 1200
       profiles.cpu.std_range: [0.1, 0.2]
       tasks.chair_transport.contact_sharp_std: 0.1
+  chair-sharp-contact-long:
+    # chair-sharp-contact trained twice as long (2400 updates, the 60-minute chair budget) with the
+    # handover still at updates 150..450: its training success was still rising at update 1200.
+    method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
+    tasks: [chair_transport]
+    description: "chair-sharp-contact, 2400 updates (window updates 150..450)"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.0625, 0.1875]
+      profiles.cpu.updates: 2400
+      profiles.cpu.std_range: [0.1, 0.2]
+      tasks.chair_transport.contact_sharp_std: 0.1
   exploration-first:
     method: mc+ws
     description: "diagnostic, not the paper's method: exploration leads (0.75) and hands over to the task (0.1 -> 0.75) in the window"
