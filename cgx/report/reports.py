@@ -370,17 +370,18 @@ def build_stats(store: Store, sel: Selection, reps: int = 50_000, seed: int = 0,
         rows.append({"kind": "iqm", "method": g[0], "variant": g[1], "label": label(*g), "other": "",
                      "tasks": " ".join(common), "n_runs": int(sum(len(x) for x in s)),
                      "estimate": est, "ci_low": lo, "ci_high": hi})
-    proposed = (PROPOSED, "")
-    if proposed in groups:
-        for g in groups:
-            if g == proposed:
-                continue
-            est, lo, hi = stats.poi_ci(strata(proposed), strata(g), reps=reps, level=level, seed=seed)
-            rows.append({"kind": "poi", "method": PROPOSED, "variant": "", "label": label(*proposed),
-                         "other": label(*g), "tasks": " ".join(common), "n_runs": int(sum(len(x) for x in strata(g))),
-                         "estimate": est, "ci_low": lo, "ci_high": hi})
-    else:
-        notes.append("no MC+WS runs selected: no probability of improvement")
+    # P(MC+WS > X): the plain MC+WS against every other group (its own ablation variants included);
+    # an ablation's MC+WS against the other methods of the same ablation (one experiment, one setting)
+    pairs = [((PROPOSED, ""), g) for g in groups if (PROPOSED, "") in groups and g != (PROPOSED, "")]
+    pairs += [((PROPOSED, v), g) for (m, v) in groups if m == PROPOSED and v
+              for g in groups if g[1] == v and g[0] != PROPOSED]
+    for proposed, g in pairs:
+        est, lo, hi = stats.poi_ci(strata(proposed), strata(g), reps=reps, level=level, seed=seed)
+        rows.append({"kind": "poi", "method": PROPOSED, "variant": proposed[1], "label": label(*proposed),
+                     "other": label(*g), "tasks": " ".join(common), "n_runs": int(sum(len(x) for x in strata(g))),
+                     "estimate": est, "ci_low": lo, "ci_high": hi})
+    if not pairs:
+        notes.append("no MC+WS runs to compare with the selection's other methods: no probability of improvement")
     data = pd.DataFrame(rows)
     data["level"] = level
     data["reps"] = reps

@@ -172,6 +172,17 @@ def test_stats_identical_methods_give_one_half(tmp_path):
     assert poi["other"] == "MC" and poi["estimate"] == 0.5 and poi["ci_low"] < 0.5 < poi["ci_high"]
 
 
+def test_stats_compare_an_ablations_mc_ws_with_the_same_ablations_baselines(tmp_path):
+    good, bad = [counts(18), counts(19), counts(17)], [counts(6), counts(8), counts(7)]
+    spec = {("box_push", "mc+ws", "led"): good, ("box_push", "ppo", "led"): bad, ("box_push", "mc", "led"): bad}
+    db = write_sql(tmp_path / "r.sqlite", spec, dishwasher=False, metrics=False)
+    report("stats", db, tmp_path / "o", "--reps", "1000", "--variant", "led")
+    df = pd.read_csv(tmp_path / "o" / "stats.csv", keep_default_na=False)
+    poi = df[df["kind"] == "poi"].set_index("other")
+    assert sorted(poi.index) == ["MC [led]", "PPO [led]"] and (poi["label"] == "MC+WS [led]").all()
+    assert (poi["estimate"] == 1.0).all()
+
+
 def test_newest_run_per_seed_and_last_checkpoint_count(tmp_path):
     db = write_sql(tmp_path / "r.sqlite", {("box_push", "ppo", ""): [counts(10), counts(10)]}, dishwasher=False)
     conn = sqlite3.connect(db)
