@@ -351,10 +351,19 @@ def build_stats(store: Store, sel: Selection, reps: int = 50_000, seed: int = 0,
     per_seed = stats.seed_rates(ep)
     groups = groups_in_order(per_seed)
     tasks_by_group = {g: set(per_seed[(per_seed["method"] == g[0]) & (per_seed["variant"] == g[1])]["task"]) for g in groups}
-    common = [t for t in tasks_in_order(per_seed) if all(t in ts for ts in tasks_by_group.values())]
     notes = []
-    if not common:
-        raise CgxError("no task has runs of every selected method; narrow the selection with --method / --task")
+    tasks = tasks_in_order(per_seed)
+    if not any(all(t in ts for ts in tasks_by_group.values()) for t in tasks):
+        # no task has every group (e.g. chair-only ablations beside the box sweep): keep the task
+        # with the most groups and the groups that have it, and say which were left out
+        best = max(tasks, key=lambda t: (sum(t in ts for ts in tasks_by_group.values()), -tasks.index(t)))
+        left = [g for g in groups if best not in tasks_by_group[g]]
+        groups = [g for g in groups if best in tasks_by_group[g]]
+        notes.append(f"groups without {best} runs are left out: {', '.join(label(*g) for g in left)}")
+        per_seed = per_seed[[(m, v) in set(groups) for m, v in zip(per_seed["method"], per_seed["variant"])]]
+        ep = ep[[(m, v) in set(groups) for m, v in zip(ep["method"], ep["variant"])]]
+        tasks_by_group = {g: tasks_by_group[g] for g in groups}
+    common = [t for t in tasks if all(t in ts for ts in tasks_by_group.values())]
     dropped = [t for t in tasks_in_order(per_seed) if t not in common]
     if dropped:
         notes.append(f"tasks without runs of every method are left out: {', '.join(dropped)}")

@@ -183,6 +183,17 @@ def test_stats_compare_an_ablations_mc_ws_with_the_same_ablations_baselines(tmp_
     assert (poi["estimate"] == 1.0).all()
 
 
+def test_stats_leave_out_groups_that_lack_the_shared_task(tmp_path):
+    good, bad = [counts(18), counts(19), counts(17)], [counts(6), counts(8), counts(7)]
+    spec = {("box_push", "mc+ws", ""): good, ("box_push", "ppo", ""): bad, ("chair_transport", "mc+ws", "sharp"): bad}
+    db = write_sql(tmp_path / "r.sqlite", spec, dishwasher=False, metrics=False)
+    r = report("stats", db, tmp_path / "o", "--reps", "500")
+    assert "groups without box_push runs are left out: MC+WS [sharp]" in " ".join(r.output.split())
+    df = pd.read_csv(tmp_path / "o" / "stats.csv", keep_default_na=False)
+    assert sorted(df[df["kind"] == "iqm"]["label"]) == ["MC+WS", "PPO"]
+    assert list(df[df["kind"] == "poi"]["other"]) == ["PPO"] and (df["tasks"] == "box_push").all()
+
+
 def test_newest_run_per_seed_and_last_checkpoint_count(tmp_path):
     db = write_sql(tmp_path / "r.sqlite", {("box_push", "ppo", ""): [counts(10), counts(10)]}, dishwasher=False)
     conn = sqlite3.connect(db)
