@@ -360,8 +360,9 @@ def build_stats(store: Store, sel: Selection, reps: int = 50_000, seed: int = 0,
         left = [g for g in groups if best not in tasks_by_group[g]]
         groups = [g for g in groups if best in tasks_by_group[g]]
         notes.append(f"groups without {best} runs are left out: {', '.join(label(*g) for g in left)}")
-        per_seed = per_seed[[(m, v) in set(groups) for m, v in zip(per_seed["method"], per_seed["variant"])]]
-        ep = ep[[(m, v) in set(groups) for m, v in zip(ep["method"], ep["variant"])]]
+        keep = set(groups)
+        per_seed = per_seed[[g in keep for g in zip(per_seed["method"], per_seed["variant"])]]
+        ep = ep[[g in keep for g in zip(ep["method"], ep["variant"])]]
         tasks_by_group = {g: tasks_by_group[g] for g in groups}
     common = [t for t in tasks if all(t in ts for ts in tasks_by_group.values())]
     dropped = [t for t in tasks_in_order(per_seed) if t not in common]
