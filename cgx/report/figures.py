@@ -223,8 +223,8 @@ def schedule(data: pd.DataFrame, subtitle: str):
         d = data[data["label"] == lab]
         for group in dict.fromkeys(d["group"]):
             s = d[d["group"] == group].sort_values("update")
-            ax.plot(s["update"], s["weight"], color=GROUP_COLOURS.get(group, "#555555"), lw=1.2, label=group,
-                    drawstyle="steps-post" if len(s) < 50 else "default")
+            # straight lines between the rows: the weights are piecewise linear and the CSV keeps the knots
+            ax.plot(s["update"], s["weight"], color=GROUP_COLOURS.get(group, "#555555"), lw=1.2, label=group)
         ax.set_title(lab)
         ax.set_ylim(-0.02, 1.0)
     for ax in axes[len(labels):]:
@@ -278,11 +278,14 @@ def dishwasher(data: pd.DataFrame, subtitle: str):
 
 @styled
 def stats(iqm_rows: pd.DataFrame, poi_rows: pd.DataFrame, subtitle: str):
-    """Left: IQM of success with 95 % CIs per method. Right: P(MC+WS > baseline) with 95 % CIs."""
-    n = max(len(iqm_rows), len(poi_rows), 1)
+    """Top: IQM of success with 95 % CIs per method. Below: P(MC+WS > baseline) with 95 % CIs.
+
+    The panels are stacked, not side by side: the comparison labels ("MC+WS [v] > PPO [v]") are long
+    and ran into the left panel."""
     panels = 2 if len(poi_rows) else 1
-    fig = new_figure(3.0 * panels + 0.6, 0.28 * n + 1.1)
-    axes = fig.subplots(1, panels, squeeze=False)[0]
+    rows = [max(len(iqm_rows), 1)] + ([len(poi_rows)] if panels == 2 else [])
+    fig = new_figure(4.2, 0.26 * sum(rows) + 0.9 * panels)
+    axes = fig.subplots(panels, 1, squeeze=False, gridspec_kw={"height_ratios": rows})[:, 0]
     ax = axes[0]
     y = np.arange(len(iqm_rows))[::-1]
     colours = [method_colour(m, v, k) for k, (m, v) in enumerate(zip(iqm_rows["method"], iqm_rows["variant"]))]
@@ -308,7 +311,7 @@ def stats(iqm_rows: pd.DataFrame, poi_rows: pd.DataFrame, subtitle: str):
         ax.grid(True, axis="x")
         ax.grid(False, axis="y")
         ax.set_xlabel("probability of improvement (95 % CI)")
-    fig.tight_layout()
+    fig.tight_layout(h_pad=1.2)
     return fig
 
 

@@ -236,6 +236,25 @@ def _group_weights_fn():
     return group_weights
 
 
+def _schedule_knots(data: pd.DataFrame, tol: float = 1e-6) -> np.ndarray:
+    """Rows to keep of a logged schedule: each curve's first and last update and every update where
+    its slope changes. The weights are piecewise linear in the update, so linear interpolation
+    between the kept rows gives back every logged value (within ``tol``): one row per knot instead
+    of one per update (the CSV had grown to 4.5 MB with 20 runs)."""
+    keep = np.zeros(len(data), dtype=bool)
+    for _, idx in data.groupby(["method", "variant", "group"], sort=False).indices.items():
+        d = data.iloc[idx].sort_values("update")
+        u, w = d["update"].to_numpy(float), d["weight"].to_numpy(float)
+        k = np.zeros(len(d), dtype=bool)
+        k[0] = k[-1] = True
+        if len(d) > 2:
+            # the middle point of three is kept when it is off the line through its neighbours
+            line = w[:-2] + (w[2:] - w[:-2]) * (u[1:-1] - u[:-2]) / (u[2:] - u[:-2])
+            k[1:-1] = np.abs(w[1:-1] - line) > tol
+        keep[d.index.to_numpy()] = k
+    return keep
+
+
 def build_schedule(store: Store | None, sel: Selection, methods: list[str], total_updates: int | None) -> Report:
     """From the stored ``weight/*`` metrics (what ran) where present, else from the presets.
 
@@ -259,6 +278,7 @@ def build_schedule(store: Store | None, sel: Selection, methods: list[str], tota
             data["spread"] = (g.max() - g.min()).to_numpy()
             if (data["spread"] > 1e-9).any():
                 notes.append("weights differ between runs of one method (e.g. between tasks); the mean is plotted")
+            data = data[_schedule_knots(data)].reset_index(drop=True)
             data["source"] = "metrics"
             subtitle = f"logged weights (weight/* metrics) · profile {m['profile'].iloc[0]} · {m['run_id'].nunique()} runs"
     if data is None:

@@ -133,6 +133,17 @@ def test_schedule_from_presets_matches_group_weights(tmp_path):
             "weight"]) == pytest.approx(methods.group_weights(m, int(u), 100))
 
 
+def test_schedule_csv_keeps_the_knots_and_interpolates_back_to_every_update(tmp_path):
+    from cgx.report.reports import _schedule_knots
+
+    u = np.arange(0, 101)
+    ramp = np.interp(u, [0, 30, 60, 100], [0.1, 0.1, 0.75, 0.75])  # flat, linear, flat
+    data = pd.DataFrame({"method": "mc+ws", "variant": "", "group": "task", "update": u, "weight": ramp})
+    keep = _schedule_knots(data)
+    assert list(u[keep]) == [0, 30, 60, 100]
+    assert np.allclose(np.interp(u, u[keep], ramp[keep]), ramp)
+
+
 def test_dishwasher_relative_change(synth_db, tmp_path):
     out = tmp_path / "o"
     report("dishwasher", synth_db, out)
