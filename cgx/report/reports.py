@@ -242,16 +242,17 @@ def _schedule_knots(data: pd.DataFrame, tol: float = 1e-6) -> np.ndarray:
     between the kept rows gives back every logged value (within ``tol``): one row per knot instead
     of one per update (the CSV had grown to 4.5 MB with 20 runs)."""
     keep = np.zeros(len(data), dtype=bool)
-    for _, idx in data.groupby(["method", "variant", "group"], sort=False).indices.items():
-        d = data.iloc[idx].sort_values("update")
-        u, w = d["update"].to_numpy(float), d["weight"].to_numpy(float)
-        k = np.zeros(len(d), dtype=bool)
+    u_all, w_all = data["update"].to_numpy(float), data["weight"].to_numpy(float)
+    for idx in data.groupby(["method", "variant", "group"], sort=False).indices.values():
+        pos = idx[np.argsort(u_all[idx], kind="stable")]  # row positions in update order
+        u, w = u_all[pos], w_all[pos]
+        k = np.zeros(len(pos), dtype=bool)
         k[0] = k[-1] = True
-        if len(d) > 2:
+        if len(pos) > 2:
             # the middle point of three is kept when it is off the line through its neighbours
             line = w[:-2] + (w[2:] - w[:-2]) * (u[1:-1] - u[:-2]) / (u[2:] - u[:-2])
             k[1:-1] = np.abs(w[1:-1] - line) > tol
-        keep[d.index.to_numpy()] = k
+        keep[pos] = k
     return keep
 
 
