@@ -4,7 +4,9 @@
         [--threads 2] [--steps 200] [--assets DIR] [--json]
 
 For each task and N: env steps/s of a random-policy rollout, raw steps/s of ``Rollout.rollout`` on
-the same models and buffers in the same process (timed in alternating blocks), and their ratio.
+the same models and buffers in the same process (timed in alternating blocks), and their ratio;
+then the same for the bare physics replaying the env's own states and controls (``replay``: the
+same physics work as the env's, the stricter ratio; see cgx.sim.check).
 Target (issue 3): ratio >= 0.85 at N = 256 on 2 cores.
 """
 
@@ -41,10 +43,12 @@ def main(argv: list[str] | None = None) -> int:
             random_rollout(env, 20, seed=1)  # warm-up
             r = random_rollout(env, args.steps, seed=0)
             env.close()
-            rows.append({k: r[k] for k in ("task", "num_envs", "sim_threads", "structure_groups", "env_steps_per_s", "raw_steps_per_s", "ratio")})
+            rows.append({k: r[k] for k in ("task", "num_envs", "sim_threads", "structure_groups", "env_steps_per_s", "raw_steps_per_s",
+                                           "ratio", "raw_replay_steps_per_s", "ratio_replay")})
             if not args.json:
                 print(f"{task:16s} N={n:5d} threads={args.threads} groups={r['structure_groups']:2d}  "
-                      f"env {r['env_steps_per_s']:9.0f}/s  raw {r['raw_steps_per_s']:9.0f}/s  ratio {r['ratio']:.3f}", flush=True)
+                      f"env {r['env_steps_per_s']:9.0f}/s  raw {r['raw_steps_per_s']:9.0f}/s  ratio {r['ratio']:.3f}  "
+                      f"replay {r['raw_replay_steps_per_s']:9.0f}/s  ratio {r['ratio_replay']:.3f}", flush=True)
     if args.json:
         json.dump(rows, sys.stdout, indent=2)
         sys.stdout.write("\n")

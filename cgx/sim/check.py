@@ -4,6 +4,13 @@ The ratio compares, in the same process on the same models and buffers, a full e
 controls, physics, kinematics, observations, rewards, terminations, outcomes, resets) with the bare
 physics call (``Rollout.rollout`` for every structure group + copying the last substep's state back).
 The two are timed in alternating blocks so that load from other processes hits both alike.
+
+Two bare baselines: ``raw`` steps the physics on from where the env stands with the last controls
+held (the issue's definition, kept for comparison across sessions); ``raw_replay`` replays the
+env's own pre-step states and controls of the block, one call a control step, so the bare physics
+does exactly the work the env's physics did (it measured 4-8 % faster than ``raw``: a held
+command lets the arm settle on fewer contacts than random actions do). ``ratio_replay`` is
+therefore the stricter overhead measure.
 """
 
 from __future__ import annotations
@@ -24,24 +31,29 @@ def random_rollout(env: Any, steps: int, seed: int = 0, block: int = 10, progres
     obs = env.get_observations()
     group_sum = torch.zeros(3, dtype=torch.float64)
     counts = {o: 0 for o in OUTCOMES}
-    env_time = raw_time = 0.0
+    env_time = raw_time = replay_time = 0.0
     done_steps = 0
     while done_steps < steps:
         k = min(block, steps - done_steps)
         acts = [torch.rand(n, env.num_actions, generator=g) * 2 - 1 for _ in range(k)]
-        t = time.perf_counter()
+        inputs = []  # (state before, controls of) each step, recorded outside the timed step
         for a in acts:
+            state0 = env.state.copy()
+            t = time.perf_counter()
             _, _, _, ex = env.step(a)
+            env_time += time.perf_counter() - t
+            inputs.append((state0, env.ctrl.copy()))
             group_sum += ex["reward_groups"].double().mean(0)
             for o in ex["episodes"]["outcome"].tolist():
                 counts[OUTCOMES[o]] += 1
-        env_time += time.perf_counter() - t
         raw_time += env.raw_rollout_seconds(k)
+        replay_time += env.raw_replay_seconds(inputs)
         done_steps += k
         if progress is not None:
             progress(k)
     env_sps = steps * n / env_time
     raw_sps = steps * n / raw_time
+    replay_sps = steps * n / replay_time
     return {
         "task": env.cfg.get("task"),
         "num_envs": n,
@@ -58,4 +70,6 @@ def random_rollout(env: Any, steps: int, seed: int = 0, block: int = 10, progres
         "env_steps_per_s": env_sps,
         "raw_steps_per_s": raw_sps,
         "ratio": env_sps / raw_sps,
+        "raw_replay_steps_per_s": replay_sps,
+        "ratio_replay": env_sps / replay_sps,
     }

@@ -28,7 +28,8 @@ def check(ctx: typer.Context, task: str = typer.Argument(..., help="box_push, ch
           threads: Optional[int] = typer.Option(None, "--threads", min=1, help="MuJoCo threads (default: the profile's sim_threads)."),
           as_json: bool = typer.Option(False, "--json", help="Print one JSON object.")) -> None:
     """Dimensions, a random-policy rollout's reward-group means and outcome counts, and throughput
-    (env steps/s and its ratio to bare mujoco.rollout on the same models, in this process)."""
+    (env steps/s and its ratio to bare mujoco.rollout on the same models, in this process: held
+    controls, and the env's own states and controls replayed, the stricter of the two)."""
     import torch
     from rich.progress import Progress
 
@@ -54,7 +55,8 @@ def check(ctx: typer.Context, task: str = typer.Argument(..., help="box_push, ch
     console.print("reward group means per step: " + ", ".join(f"{k} {v:+.4f}" for k, v in res["reward_group_means"].items()))
     console.print("outcomes: " + ", ".join(f"{k} {v}" for k, v in res["outcomes"].items()) + f"; physics resets {res['physics_resets']}")
     console.print(f"throughput: {res['env_steps_per_s']:.0f} env steps/s, raw mujoco.rollout {res['raw_steps_per_s']:.0f}/s, "
-                  f"ratio {res['ratio']:.3f} ({res['sim_threads']} MuJoCo thread(s))")
+                  f"ratio {res['ratio']:.3f}; replaying the env's own states and controls "
+                  f"{res['raw_replay_steps_per_s']:.0f}/s, ratio {res['ratio_replay']:.3f} ({res['sim_threads']} MuJoCo thread(s))")
 
 
 @env_app.command("render")

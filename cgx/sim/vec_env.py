@@ -947,6 +947,24 @@ class CgxVecEnv(VecEnv):
         self.state[:] = state
         return dt
 
+    def raw_replay_seconds(self, inputs: list[tuple[np.ndarray, np.ndarray]]) -> float:
+        """Seconds of bare ``mujoco.rollout`` for recorded control steps: each (state before the
+        step, its controls) is loaded untimed, then one physics call + the state copy-back is timed,
+        as in :meth:`step`. The env's state and controls are restored afterwards."""
+        import time
+
+        keep = self.state.copy(), self.ctrl.copy()
+        dt = 0.0
+        for state0, ctrl in inputs:
+            self.state[:] = state0
+            self.ctrl[:] = ctrl
+            t = time.perf_counter()
+            self._physics()
+            self.state[:] = self.state_out[:, -1]
+            dt += time.perf_counter() - t
+        self.state[:], self.ctrl[:] = keep
+        return dt
+
     def close(self) -> None:
         if self.rollout is not None:
             self.rollout.close()

@@ -37,3 +37,36 @@ def test_env_check_missing_assets_is_one_line_error(tmp_path):
     res = CliRunner().invoke(app, ["--set", f"assets.out={tmp_path}", "env", "check", "box_push", "-n", "2", "-k", "1"])
     assert res.exit_code == 2
     assert "Traceback" not in res.output
+
+
+@pytest.mark.parametrize("task", ["box_push", "dishwasher_open"])
+def test_raw_replay_redoes_the_envs_own_physics_and_restores_it(make, task):
+    """The stricter benchmark baseline replays exactly the env's steps: from each recorded state
+    and its controls, the bare physics call lands where the env's step did (envs not reset)."""
+    import numpy as np
+    import torch
+
+    env = make(task, num_envs=4, seed=3)
+    g = torch.Generator().manual_seed(0)
+    inputs, after = [], []
+    for _ in range(5):
+        s0 = env.state.copy()
+        env.step(torch.rand(4, env.num_actions, generator=g) * 2 - 1)
+        inputs.append((s0, env.ctrl.copy()))
+        after.append(env.state_out[:, -1].copy())
+    keep = env.state.copy(), env.ctrl.copy()
+    assert env.raw_replay_seconds(inputs[-1:]) > 0
+    np.testing.assert_array_equal(env.state_out[:, -1], after[-1])  # the same physics, to the bit
+    np.testing.assert_array_equal(env.state, keep[0])
+    np.testing.assert_array_equal(env.ctrl, keep[1])
+
+
+def test_env_check_reports_the_replay_ratio(sim_assets):
+    from cgx.cli import app
+
+    root = sim_assets[1]
+    res = CliRunner().invoke(app, ["--set", f"assets.out={root}", "env", "check", "box_push", "-n", "4", "-k", "12", "--json"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.stdout)
+    assert d["raw_replay_steps_per_s"] > 0
+    assert d["ratio_replay"] == pytest.approx(d["env_steps_per_s"] / d["raw_replay_steps_per_s"])
