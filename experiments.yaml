@@ -238,6 +238,21 @@ ablations:
       profiles.cpu.updates: 2400
       profiles.cpu.std_range: [0.1, 0.2]
       tasks.chair_transport.contact_sharp_std: 0.1
+  chair-sharp-anneal:
+    # chair-sharp-contact-long with the action std set by a schedule instead of clamped: 0.2 (what
+    # the clamp held it at: init 0.3 is above the clamp's 0.2, which passes no gradient) until
+    # update 1200, then down to 0.05 by update 2160. Why: run 22 delivers 28 % of the chairs with
+    # sampled actions at std 0.2 but 8.5 % with the mean action; the anneal trains the mean action
+    # to act without that noise (reports/tuning.md, sixth pass).
+    method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
+    tasks: [chair_transport]
+    description: "chair-sharp-contact-long, action std 0.2 annealed to 0.05 over updates 1200..2160"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.0625, 0.1875]
+      profiles.cpu.updates: 2400
+      profiles.cpu.std_schedule: {kind: linear, from: 0.2, to: 0.05, start: 0.5, end: 0.9, unit: fraction}
+      tasks.chair_transport.contact_sharp_std: 0.1
   exploration-first:
     method: mc+ws
     description: "diagnostic, not the paper's method: exploration leads (0.75) and hands over to the task (0.1 -> 0.75) in the window"

@@ -190,6 +190,12 @@ class ProfileConfig:
     """[min, max] the actor's action std is clamped to (rsl_rl's GaussianDistribution.std_range; None:
     unclamped). Why: with the entropy bonus the std grows once the task head leads, and training
     success falls with it (reports/tuning.md, third pass, point 2)."""
+    std_schedule: dict[str, Any] | None = None
+    """The actor's action std as a schedule of the update counter (a cgx.rl.schedules spec, e.g.
+    ``{kind: linear, from: 0.2, to: 0.05, start: 0.5, end: 0.9, unit: fraction}``); the std is then
+    set, not learned. None: learned (and clamped to ``std_range``). Why: a policy trained at a fixed
+    std 0.2 can come to rely on that noise (chairs: 28 % sampled against 8.5 % with the mean action,
+    reports/tuning.md, sixth pass); annealing it makes the mean action the policy being trained."""
     actor_output_init_gain: float | None = None
     """Scale of the actor's output layer at init, bias zeroed (None: rsl_rl's init)."""
     terminal_bootstrap_groups: list[str] = field(default_factory=list)
@@ -380,6 +386,17 @@ def _validate(cfg: Config) -> None:
         if p.std_range is not None:
             ok = len(p.std_range) == 2 and 0 < p.std_range[0] <= p.std_range[1]
             _check(ok, f, f"profiles.{name}.std_range", p.std_range, "must be [min, max] with 0 < min <= max (or null)")
+        if p.std_schedule is not None:
+            _check(p.std_range is None, f, f"profiles.{name}.std_schedule", p.std_schedule,
+                   "sets the std itself; leave std_range unset (null) with it")
+            from cgx.rl import schedules
+
+            try:
+                spec = schedules.validate(p.std_schedule, f"profiles.{name}.std_schedule")
+            except Exception as err:  # CgxError: its message names the key and value
+                raise ConfigError(f, f"profiles.{name}.std_schedule", p.std_schedule, str(err).split(": ", 1)[-1]) from None
+            lo = min(spec.get("value", 1.0), spec.get("from", 1.0), spec.get("to", 1.0))
+            _check(lo > 0, f, f"profiles.{name}.std_schedule", p.std_schedule, "an action std must stay positive")
         if p.actor_output_init_gain is not None:
             _check(p.actor_output_init_gain > 0, f, f"profiles.{name}.actor_output_init_gain",
                    p.actor_output_init_gain, "must be positive (or null: rsl_rl's init)")

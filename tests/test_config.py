@@ -46,6 +46,11 @@ def _write(tmp_path, text):
         ("profiles: {cpu: {}}\nablations: {a: {method: []}}\n", "ablations.a.method", "non-empty list"),
         ("profiles: {cpu: {std_range: [0.3, 0.1]}}\n", "profiles.cpu.std_range", "0 < min <= max"),
         ("profiles: {cpu: {std_range: [0.1]}}\n", "profiles.cpu.std_range", "[min, max]"),
+        ("profiles: {cpu: {std_range: [0.1, 0.2], std_schedule: {kind: constant, value: 0.1}}}\n",
+         "profiles.cpu.std_schedule", "leave std_range unset"),
+        ("profiles: {cpu: {std_schedule: {kind: linear, from: 0.2, to: 0, start: 0, end: 1}}}\n",
+         "profiles.cpu.std_schedule", "positive"),
+        ("profiles: {cpu: {std_schedule: {kind: cosine}}}\n", "profiles.cpu.std_schedule", "must be one of"),
     ],
 )
 def test_bad_values_name_file_key_and_value(tmp_path, text, key, fragment):

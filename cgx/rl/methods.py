@@ -214,6 +214,9 @@ def build_train_cfg(method: str, profile: Any, overrides: Mapping[str, Any] | No
     gain = getattr(profile, "actor_output_init_gain", None)
     if gain is not None:
         algorithm["actor_output_init_gain"] = float(gain)
+    std_schedule = getattr(profile, "std_schedule", None)
+    if std_schedule is not None:  # only when set (train_cfg and hash of other runs unchanged)
+        algorithm["std_schedule"] = dict(std_schedule)
     if preset.multi_critic:  # a scalar critic has no per-group head to bootstrap
         algorithm["terminal_bootstrap_groups"] = [g for g in getattr(profile, "terminal_bootstrap_groups", [])
                                                   if g in preset.groups]

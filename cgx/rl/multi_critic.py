@@ -201,6 +201,7 @@ class MultiCriticPPO(PPO):
         advantage_mix: str = "normalised",
         advantage_std_floor: float = 0.0,
         terminal_bootstrap_groups: Sequence[str] = (),
+        std_schedule: Mapping[str, Any] | None = None,
         **ppo_kwargs: Any,
     ) -> None:
         if ppo_kwargs.get("rnd_cfg") or ppo_kwargs.get("symmetry_cfg"):
@@ -239,8 +240,17 @@ class MultiCriticPPO(PPO):
                                                dtype=torch.float, device=self.device)
         self.group_index = torch.tensor([self.group_names.index(g) for g in self.groups], device=self.device)
 
+        self.std_schedule = None
+        if std_schedule is not None:
+            self.std_schedule = schedules.validate(std_schedule, "algorithm.std_schedule")
+            dist = getattr(self.actor, "distribution", None)
+            if dist is None or getattr(dist, "std_type", None) != "scalar":
+                raise CgxError("algorithm.std_schedule needs a Gaussian actor with a scalar std (std_type: scalar)")
+            dist.std_param.requires_grad_(False)  # set by the schedule, not learned
+            dist.std_range = [1e-6, 1e6]  # the schedule's value is the std (no clamp in between)
+
         self.update_count = 0
-        """Updates completed; the clock of the weight schedule (saved in checkpoints)."""
+        """Updates completed; the clock of the weight and std schedules (saved in checkpoints)."""
         self.env_set_group_weights: Callable[[torch.Tensor], None] | None = None
         """Set by :meth:`construct_algorithm`: keeps the env's scalar (logged) reward on our weights."""
         self._adv_stats: dict[str, float] = {}
@@ -255,6 +265,9 @@ class MultiCriticPPO(PPO):
         self.head_weights = self.reward_weights if self.multi_critic else torch.ones(1, device=self.device)
         if self.env_set_group_weights is not None:
             self.env_set_group_weights(self.env_weights())
+        if self.std_schedule is not None:
+            with torch.no_grad():
+                self.actor.distribution.std_param.fill_(schedules.value(self.std_schedule, self.update_count, self.total_updates))
 
     def env_weights(self) -> torch.Tensor:
         """The current weights over all of the env's groups (0 for groups the method ignores)."""

@@ -195,3 +195,10 @@ def test_an_unset_added_profile_key_keeps_the_hash_and_a_set_one_changes_it():
     assert "contact_sharp_std" not in plain.identity()["task_cfg"]  # a task key added later, the same way
     (sharp,) = _plan(grid=["tasks.box_push.contact_sharp_std=0.1"])
     assert sharp.identity()["task_cfg"]["contact_sharp_std"] == 0.1 and sharp.config_hash != plain.config_hash
+    assert "std_schedule" not in plain.identity()["profile_cfg"]
+    spec = {"kind": "linear", "from": 0.2, "to": 0.05, "start": 0.5, "end": 0.9, "unit": "fraction"}
+    raw = dict(RAW, ablations={"anneal": {"method": "mc+ws", "set": {"profiles.smoke.std_schedule": spec}}})
+    (anneal,) = plan_runs(raw, "experiments.yaml", tasks=["box_push"], methods=["mc+ws"], ablations=["anneal"], seeds=[0],
+                          profile="smoke", grid=[], runs_root="runs")
+    assert anneal.identity()["profile_cfg"]["std_schedule"] == spec
+    assert anneal.train_cfg["algorithm"]["std_schedule"] == spec and anneal.config_hash != plain.config_hash

@@ -249,6 +249,28 @@ def test_checkpoint_keeps_update_counter_and_weights(tmp_path):
         noexp.load(str(path))
 
 
+@pytest.mark.parametrize("method", ["mc+ws", "ppo"])
+def test_std_schedule_sets_the_action_std_at_every_update_and_after_a_load(method, tmp_path):
+    torch.set_num_threads(1)
+    spec = {"kind": "linear", "from": 0.2, "to": 0.05, "start": 2, "end": 4, "unit": "updates"}
+    runner = _runner(method, updates=6, init_std=0.3, std_schedule=spec)
+    dist = runner.alg.actor.distribution
+    assert not dist.std_param.requires_grad
+    stds = [float(dist.std_param[0])]
+    for _ in range(5):
+        _quiet(runner.learn, 1)
+        stds.append(float(dist.std_param[0]))
+    assert stds == pytest.approx([0.2, 0.2, 0.2, 0.125, 0.05, 0.05])  # the value at updates 0..5
+    dist.update(torch.zeros(2, runner.env.num_actions))
+    assert torch.allclose(dist.std, torch.full((2, runner.env.num_actions), 0.05))  # no clamp to std_range in between
+    path = tmp_path / "model.pt"
+    runner.save(str(path))
+    fresh = _runner(method, updates=6, seed=1, init_std=0.3, std_schedule=spec)
+    assert float(fresh.alg.actor.distribution.std_param[0]) == pytest.approx(0.2)
+    fresh.load(str(path))
+    assert float(fresh.alg.actor.distribution.std_param[0]) == pytest.approx(0.05)
+
+
 @pytest.mark.parametrize("network", ["mlp", "lstm"])
 def test_train_a_few_iterations_and_export_jit(network, tmp_path):
     torch.set_num_threads(1)
