@@ -191,7 +191,9 @@ ablations:
   exploration-led-capped:
     # exploration-led with the actor's action std clamped to [0.1, 0.2] and 1200 updates (the
     # handover still at updates 150..450). Without the clamp the std grows from 0.2 to 0.5 once the
-    # task head leads and training success falls back (reports/tuning.md, fourth pass).
+    # task head leads and training success falls back (reports/tuning.md, fourth pass). In effect
+    # the std is fixed at 0.2: it starts at 0.3 (init_std), above the clamp, which passes no
+    # gradient, so it never moves (every capped run logs 0.2 at every update; sixth pass).
     method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
     description: "not the paper's weights: exploration-led, action std clamped to [0.1, 0.2], window updates 150..450 of 1200"
     set:
