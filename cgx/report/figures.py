@@ -284,7 +284,10 @@ def stats(iqm_rows: pd.DataFrame, poi_rows: pd.DataFrame, subtitle: str):
     and ran into the left panel."""
     panels = 2 if len(poi_rows) else 1
     rows = [max(len(iqm_rows), 1)] + ([len(poi_rows)] if panels == 2 else [])
-    fig = new_figure(4.2, 0.26 * sum(rows) + 0.9 * panels)
+    # wide enough for the longest label: else tight_layout gives up and the lower panel covers
+    # the upper one's x label
+    longest = max([len(str(x)) for x in iqm_rows["label"]] + [len(f"{a} > {b}") for a, b in zip(poi_rows.get("label", []), poi_rows.get("other", []))] + [0])
+    fig = new_figure(max(4.2, 2.6 + 0.05 * longest), 0.26 * sum(rows) + 0.9 * panels)
     axes = fig.subplots(panels, 1, squeeze=False, gridspec_kw={"height_ratios": rows})[:, 0]
     ax = axes[0]
     y = np.arange(len(iqm_rows))[::-1]
