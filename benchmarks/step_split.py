@@ -5,8 +5,9 @@
 For each task: a random-policy env step split into its physics call and the rest, the same
 physics replayed bare from the recorded states and controls, and the rest measured with the
 physics replaced by a no-op that only advances the clock (hot caches). Measured on 2 idle cores,
-N = 256: the rest costs ~0.5 ms alone but 0.9-1.0 ms between physics calls, and the physics call
-runs ~8 % slower inside the step than replayed bare.
+N = 256 (box, dishwasher; two runs each): the rest costs ~0.5 ms alone but 0.9-1.0 ms between
+physics calls, and the physics call ran 8-11 % slower inside the step than replayed bare in 3 of
+the 4 runs.
 """
 
 from __future__ import annotations
