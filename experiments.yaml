@@ -255,6 +255,19 @@ ablations:
       profiles.cpu.updates: 2400
       profiles.cpu.std_schedule: {kind: linear, from: 0.2, to: 0.05, start: 0.5, end: 0.9, unit: fraction}
       tasks.chair_transport.contact_sharp_std: 0.1
+  chair-sharp-anneal-08:
+    # chair-sharp-anneal ending at 0.08 by update 1920: run 28 peaked at std 0.08 (26 % mean
+    # action at update 2000) and lost contact below it (reports/tuning.md, sixth pass). Identical
+    # to run 22 up to update 1200, like chair-sharp-anneal (reports/diagnostics/seed_from.py).
+    method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
+    tasks: [chair_transport]
+    description: "chair-sharp-contact-long, action std 0.2 annealed to 0.08 over updates 1200..1920"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.0625, 0.1875]
+      profiles.cpu.updates: 2400
+      profiles.cpu.std_schedule: {kind: linear, from: 0.2, to: 0.08, start: 0.5, end: 0.8, unit: fraction}
+      tasks.chair_transport.contact_sharp_std: 0.1
   exploration-first:
     method: mc+ws
     description: "diagnostic, not the paper's method: exploration leads (0.75) and hands over to the task (0.1 -> 0.75) in the window"
