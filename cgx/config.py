@@ -389,11 +389,12 @@ def _validate(cfg: Config) -> None:
         if p.std_schedule is not None:
             _check(p.std_range is None, f, f"profiles.{name}.std_schedule", p.std_schedule,
                    "sets the std itself; leave std_range unset (null) with it")
+            from cgx.errors import CgxError
             from cgx.rl import schedules
 
             try:
                 spec = schedules.validate(p.std_schedule, f"profiles.{name}.std_schedule")
-            except Exception as err:  # CgxError: its message names the key and value
+            except CgxError as err:  # its message names the key and value; keep the reason
                 raise ConfigError(f, f"profiles.{name}.std_schedule", p.std_schedule, str(err).split(": ", 1)[-1]) from None
             lo = min(spec.get("value", 1.0), spec.get("from", 1.0), spec.get("to", 1.0))
             _check(lo > 0, f, f"profiles.{name}.std_schedule", p.std_schedule, "an action std must stay positive")
