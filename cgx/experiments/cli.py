@@ -1,4 +1,4 @@
-"""``cgx run``, ``cgx eval``, ``cgx status`` (``cgx ls``) and ``cgx db export``.
+"""``cgx run``, ``cgx eval``, ``cgx status`` (``cgx ls``), ``cgx db export`` and ``cgx db import``.
 
 Thin: parse, validate everything (nothing is written before the whole selection is valid), call
 the one function that does the work, print with rich.
@@ -437,14 +437,57 @@ def register(app: typer.Typer) -> None:
         db: Optional[Path] = typer.Option(None, "--db", help="Results store (default: paths.db)."),
         table: Optional[List[str]] = typer.Option(None, "--table", help="Only this table: runs, metrics or episodes "
                                                   "(repeatable; default: all three; metrics is the big one)."),
+        for_reports: bool = typer.Option(False, "--for-reports", help="metrics.csv with only the rows the reports "
+                                         "read (curve metrics at the plotted updates, the weights): ~5 % of the "
+                                         "table, small enough to commit; `cgx db import` of it gives the same curves."),
     ) -> None:
         """Export the store's tables as CSV."""
 
         @user_errors
         def _do():
+            thin = None
+            if for_reports:
+                from cgx.report.reports import thin_for_reports as thin
             with _existing_store(ctx, db) as store:
-                for p in store.export_csv(csv, table):
+                for p in store.export_csv(csv, table, metrics_filter=thin):
                     console.print(str(p), highlight=False, soft_wrap=True)
+
+        _do()
+
+    @db_app.command("import")
+    def import_(
+        ctx: typer.Context,
+        csv: Path = typer.Option(..., "--csv", help="Folder that `cgx db export --csv` wrote (runs.csv required; "
+                                                     "metrics.csv and episodes.csv read when there)."),
+        db: Optional[Path] = typer.Option(None, "--db", help="Results store to add the rows to (default: paths.db; "
+                                                           "created if missing)."),
+    ) -> None:
+        """Load an export back into a store: rebuild results.sqlite from committed CSVs.
+
+        Ids are kept, so reports and notes that name run ids stay true, and `cgx run` skips the imported finished runs (same config hash and seed). Nothing is written if a run clashes with one already in the store. Checkpoints are not in an export: an imported run can be reported, not re-evaluated.
+        """
+
+        @user_errors
+        def _do():
+            from cgx.errors import CgxError
+            from cgx.experiments.store import Store
+
+            if not (csv / "runs.csv").is_file():
+                raise CgxError(f"{csv / 'runs.csv'}: no such file (give the folder `cgx db export --csv` wrote)")
+            db_path = db
+            if db_path is None:
+                raw, source = _base_raw(ctx)
+                _, db_path = _paths(raw, source, None, None)
+            created = not Path(db_path).exists()
+            try:
+                with Store(db_path) as store:
+                    counts = store.import_csv(csv)
+            except CgxError:
+                if created:  # leave no empty store behind a failed import
+                    for suffix in ("", "-wal", "-shm"):
+                        Path(f"{db_path}{suffix}").unlink(missing_ok=True)
+                raise
+            console.print(", ".join(f"{n} {t}" for t, n in counts.items()) + f" -> {db_path}", highlight=False)
 
         _do()
 

@@ -45,6 +45,11 @@ class SweepProgress:
         self.reported: set[int] = set()
         self._store: Store | None = None
         self._first: tuple[float, int] | None = None  # (time, updates done) at the first progress seen
+        # A run that failed before this sweep and is being retried still reads 'failed' until its
+        # worker marks it running; that old failure is not news, so it is neither printed nor counted.
+        with Store(self.db_path) as store:
+            self._stale = {int(r["id"]): (r["finished_at"], r["error"])
+                           for r in store.select_runs(ids=list(self.runs), status=["failed"])}
 
     def __enter__(self) -> "SweepProgress":
         self.progress.start()
@@ -79,6 +84,10 @@ class SweepProgress:
             total = int(row["total_updates"] or info["total_updates"])
             updates = int(row["updates"] or 0)
             status = row["status"]
+            if status == "failed" and self._stale.get(run_id) == (row["finished_at"], row["error"]):
+                status = "pending"
+            else:
+                self._stale.pop(run_id, None)
             done_total += total if status == "finished" else updates
             finished += status in ("finished", "failed")
             if status in ("finished", "failed"):

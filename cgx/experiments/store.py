@@ -14,7 +14,8 @@ Primary keys make every write idempotent (re-doing update k after a resume repla
 resumed run never holds a row twice.
 
 Schema (the contract in notes/interfaces.md; extra columns ``error``, ``resumes``, ``resumed_from``
-are extensions):
+and ``versions`` (JSON: the Python, mujoco, torch, rsl-rl-lib and numpy a run last trained with) are
+extensions; a store made before ``versions`` existed gains the column when opened):
 
 - ``runs``: id, task, method, variant ('' for none), seed, profile, config_json, config_hash,
   git_commit, git_dirty, status (pending|running|finished|failed), started_at, finished_at,
@@ -66,6 +67,7 @@ _SCHEMA = [
         error TEXT,
         resumes INTEGER NOT NULL DEFAULT 0,
         resumed_from INTEGER,
+        versions TEXT,
         UNIQUE (config_hash, seed)
     )""",
     """CREATE TABLE IF NOT EXISTS metrics (
@@ -95,7 +97,7 @@ _SCHEMA = [
 
 RUN_KEYS = ("id", "task", "method", "variant", "seed", "profile", "config_hash", "git_commit", "git_dirty",
             "status", "started_at", "finished_at", "updates", "total_updates", "samples", "samples_per_s",
-            "train_seconds", "run_dir", "error", "resumes", "resumed_from")
+            "train_seconds", "run_dir", "error", "resumes", "resumed_from", "versions")
 
 EPISODE_COLUMNS = ("outcome", "success", "completion_time", "final_distance", "max_tilt", "displacement")
 
@@ -119,7 +121,7 @@ class Store:
     Writes: :meth:`register_run`, :meth:`start_run`, :meth:`record_update`, :meth:`truncate_metrics`,
     :meth:`write_episodes`, :meth:`finish_run`, :meth:`fail_run`, :meth:`reset_run`.
     Reads: :meth:`get_run`, :meth:`find_run`, :meth:`select_runs`, :meth:`runs_df`,
-    :meth:`metrics_df`, :meth:`episodes_df`, :meth:`export_csv`.
+    :meth:`metrics_df`, :meth:`episodes_df`, :meth:`export_csv`; :meth:`import_csv` reads an export back.
     """
 
     def __init__(self, path: str | Path, timeout: float = 120.0):
@@ -133,6 +135,8 @@ class Store:
         with self.write():
             for stmt in _SCHEMA:
                 self.db.execute(stmt)
+            if "versions" not in {c[1] for c in self.db.execute("PRAGMA table_info(runs)").fetchall()}:
+                self.db.execute("ALTER TABLE runs ADD COLUMN versions TEXT")
 
     # ------------------------------------------------------------------ plumbing
 
@@ -220,8 +224,10 @@ class Store:
             })
 
     def start_run(self, run_id: int, *, git_commit: str | None, git_dirty: bool | None,
-                  resumed_from: int = 0, updates: int = 0, samples: int = 0) -> dict:
-        """Mark a run as running (by this process) at ``updates`` done; returns the row as it was."""
+                  resumed_from: int = 0, updates: int = 0, samples: int = 0,
+                  versions: dict[str, str] | None = None) -> dict:
+        """Mark a run as running (by this process) at ``updates`` done; returns the row as it was
+        (so the caller can compare the ``versions`` it last trained with)."""
         with self.write():
             row = self.get_run(run_id)
             if row is None:
@@ -232,6 +238,8 @@ class Store:
                 patch["started_at"] = now()
             if git_commit is not None:
                 patch["git_commit"], patch["git_dirty"] = git_commit, int(bool(git_dirty))
+            if versions is not None:
+                patch["versions"] = json.dumps(versions, sort_keys=True)
             if resumed_from > 0:
                 patch["resumes"] = int(row["resumes"] or 0) + 1
                 patch["resumed_from"] = resumed_from
@@ -376,8 +384,10 @@ class Store:
     EXPORT_TABLES = {"runs": "id", "metrics": 'run_id, "update", name',
                      "episodes": "run_id, checkpoint, deterministic, episode"}
 
-    def export_csv(self, out_dir: str | Path, tables: list[str] | None = None) -> list[Path]:
-        """Write the raw tables (default all: runs.csv, metrics.csv, episodes.csv) into ``out_dir``."""
+    def export_csv(self, out_dir: str | Path, tables: list[str] | None = None,
+                   metrics_filter: Any = None) -> list[Path]:
+        """Write the raw tables (default all: runs.csv, metrics.csv, episodes.csv) into ``out_dir``;
+        ``metrics_filter`` (DataFrame -> DataFrame) picks the metrics rows written."""
         import pandas as pd
 
         tables = list(tables or self.EXPORT_TABLES)
@@ -390,9 +400,97 @@ class Store:
         for table in tables:
             order = self.EXPORT_TABLES[table]
             df = pd.read_sql_query(f"SELECT * FROM {table} ORDER BY {order}", self.db.conn)
+            if table == "metrics" and metrics_filter is not None:
+                df = metrics_filter(df)
             path = out / f"{table}.csv"
             tmp = path.with_suffix(".csv.tmp")
             df.to_csv(tmp, index=False)
             tmp.replace(path)
             paths.append(path)
         return paths
+
+    def import_csv(self, in_dir: str | Path) -> dict[str, int]:
+        """Load an :meth:`export_csv` folder into this store; returns the rows added per table.
+
+        Why: the store is a build output (gitignored, lost with its machine), while an export is small
+        enough to commit. Importing it into a fresh store gives back every run, episode and metric it
+        holds, ids included, so reports regenerate and ``cgx run`` skips the finished runs (their
+        config hashes are in the rows). ``runs.csv`` is required, ``metrics.csv`` and ``episodes.csv``
+        are read when present. All or nothing: a run whose id or (config_hash, seed) is already in
+        the store, or a row naming a run that is in neither, stops the import before anything is
+        written.
+        """
+        import csv
+
+        folder = Path(in_dir)
+        if not (folder / "runs.csv").is_file():
+            raise CgxError(f"{folder / 'runs.csv'}: no such file (give the folder `cgx db export --csv` wrote)")
+        tables: dict[str, list[dict]] = {}
+        for table in self.EXPORT_TABLES:
+            path = folder / f"{table}.csv"
+            if not path.is_file():
+                continue
+            info = {c[1]: c for c in self.db.execute(f"PRAGMA table_info({table})").fetchall()}
+            with open(path, newline="") as fh:
+                reader = csv.DictReader(fh)
+                header = reader.fieldnames or []
+                unknown = [h for h in header if h not in info]
+                if unknown:
+                    raise CgxError(f"{path}: unknown column {unknown[0]!r} for table {table}")
+                missing = [c for c, (_, _, _, notnull, default, pk) in info.items()
+                           if (notnull or pk) and default is None and c not in header]
+                if missing:
+                    raise CgxError(f"{path}: missing column {missing[0]!r}")
+                rows = []
+                for line, raw in enumerate(reader, start=2):
+                    try:
+                        rows.append({k: _cell(v, info[k]) for k, v in raw.items()})
+                    except ValueError as err:
+                        raise CgxError(f"{path}, line {line}: {err}") from None
+            tables[table] = rows
+        runs = tables["runs"]
+        ids = {int(r["id"]) for r in runs}
+        with self.write():
+            for r in runs:
+                clash = list(self.db.execute("SELECT id FROM runs WHERE id = ? OR (config_hash = ? AND seed = ?)",
+                                             [r["id"], r["config_hash"], r["seed"]]).fetchall())
+                if clash:
+                    raise CgxError(f"{folder / 'runs.csv'}: run {r['id']} ({r['task']} {r['method']} "
+                                   f"{r['variant'] or '-'} seed {r['seed']}) clashes with run {clash[0][0]} "
+                                   f"already in {self.path}; import into a fresh store (--db NEW.sqlite)")
+            known = ids | {int(x[0]) for x in self.db.execute("SELECT id FROM runs").fetchall()}
+            for table in ("metrics", "episodes"):
+                stray = next((r["run_id"] for r in tables.get(table, []) if r["run_id"] not in known), None)
+                if stray is not None:
+                    raise CgxError(f"{folder / (table + '.csv')}: run_id {stray} is in no runs.csv row")
+            for table, rows in tables.items():
+                if rows:
+                    self.db[table].insert_all(rows, batch_size=2000)
+        return {table: len(rows) for table, rows in tables.items()}
+
+
+def _cell(text: str, column: tuple) -> Any:
+    """One CSV cell as the value its column holds (``column``: a PRAGMA table_info row).
+
+    An empty cell is NULL, except in a NOT NULL text column with a default ('' for ``variant``),
+    where pandas wrote '' as an empty cell too.
+    """
+    _, name, kind, notnull, default, _ = column
+    if text == "":
+        if notnull and default is not None and kind.upper() == "TEXT":
+            return default.strip("'")
+        if notnull:
+            raise ValueError(f"empty {name!r}")
+        return None
+    kind = kind.upper()
+    try:
+        if kind == "INTEGER":
+            f = float(text)
+            if not f.is_integer():
+                raise ValueError
+            return int(f)
+        if kind == "REAL":
+            return float(text)
+    except ValueError:
+        raise ValueError(f"{name!r} = {text!r} is not {kind.lower()}") from None
+    return text

@@ -104,12 +104,42 @@ def write_run_files(spec: RunSpec) -> None:
                            f"{spec.config_hash}); use another --runs-dir, or --force to replace it")
     meta = {"task": spec.task, "method": spec.method, "variant": spec.variant, "seed": spec.seed,
             "profile": spec.profile, "config_hash": spec.config_hash, "git_commit": spec.git_commit,
-            "git_dirty": spec.git_dirty, "run_id": spec.run_id, "written_at": now()}
+            "git_dirty": spec.git_dirty, "run_id": spec.run_id, "versions": library_versions(),
+            "written_at": now()}
     _atomic_write(meta_path, json.dumps(meta, indent=2) + "\n")
     resolved = {"task": spec.task, "method": spec.method, "variant": spec.variant, "seed": spec.seed,
                 "profile": spec.profile, "config_hash": spec.config_hash, "overrides": spec.variant_overrides(),
                 "config": spec.raw, "train_cfg": spec.train_cfg}
     _atomic_write(d / "config.yaml", yaml.safe_dump(json.loads(json.dumps(resolved, default=str)), sort_keys=False))
+
+
+VERSIONED = ("mujoco", "torch", "rsl-rl-lib", "numpy")
+
+
+def library_versions() -> dict[str, str]:
+    """The versions that decide a run's numbers besides its config: a new mujoco release changes
+    the contact dynamics, a new torch or rsl-rl-lib the learner's arithmetic. Stored with each run
+    (``runs.versions``, run.json) so a result can be traced and a resume across an upgrade is flagged."""
+    import platform
+    from importlib import metadata
+
+    out = {"python": platform.python_version()}
+    for name in VERSIONED:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "missing"
+    return out
+
+
+def version_changes(old: dict | str | None, new: dict[str, str]) -> list[str]:
+    """``["mujoco 4.0.0 -> 4.1.0", ...]`` for every library whose version differs (none if ``old``
+    is unknown: a run trained before versions were recorded)."""
+    if isinstance(old, str):
+        old = json.loads(old) if old else None
+    if not old:
+        return []
+    return [f"{k} {old[k]} -> {v}" for k, v in new.items() if k in old and old[k] != v]
 
 
 def seed_everything(seed: int) -> None:
@@ -337,8 +367,17 @@ def _train(spec: RunSpec, db_path: str | Path, *, env_factory: Callable | None =
         prev_seconds = float(row.get("train_seconds") or 0.0) if start > 0 else 0.0
         samples_per_update = prof.num_envs * prof.num_steps_per_env
         resumed = start if start < spec.total_updates else 0  # a finished run being evaluated is no resume
-        store.start_run(spec.run_id, git_commit=spec.git_commit, git_dirty=spec.git_dirty, resumed_from=resumed,
-                        updates=start, samples=start * samples_per_update)
+        versions = library_versions()
+        before = store.start_run(spec.run_id, git_commit=spec.git_commit, git_dirty=spec.git_dirty,
+                                 resumed_from=resumed, updates=start, samples=start * samples_per_update,
+                                 versions=versions)
+        changed = version_changes(before.get("versions"), versions) if start > 0 else []
+        if changed:
+            msg = (f"warning: {spec.key} resumes at update {start} under other library versions "
+                   f"({', '.join(changed)}): its numbers mix both")
+            print(msg, file=sys.stderr, flush=True)
+            with open(log_path, "a") as log:
+                print(f"# {now()} {msg}", file=log, flush=True)
         if start >= spec.total_updates:
             return {"updates": start, "resumed_from": start, "seconds": 0.0}
 

@@ -174,13 +174,30 @@ def curve_updates(updates, max_points: int = CURVE_POINTS) -> np.ndarray:
     return keep if keep[-1] == u[-1] else np.append(keep, u[-1])
 
 
+def curve_metric_names() -> list[str]:
+    """The metrics :func:`build_curves` reads."""
+    return ["success_rate", "samples"] + [f"{p}{g}" for g in WEIGHT_GROUPS for p in (EPISODE_GROUP, "reward/")]
+
+
+def thin_for_reports(metrics: pd.DataFrame) -> pd.DataFrame:
+    """The rows of a metrics table (run_id, update, name, value) that the reports read: the curve
+    metrics at the updates :func:`curve_updates` shows and every ``weight/*`` row (the schedule's
+    knots are found across runs). About 5 % of the table, small enough to commit, and an import of
+    it gives the same curves.csv and schedule.csv as the whole table."""
+    curve = metrics["name"].isin(curve_metric_names())
+    keep = metrics["name"].str.startswith("weight/").to_numpy().copy()
+    for _, idx in metrics[curve].groupby("run_id").groups.items():
+        rows = metrics.loc[idx]
+        keep[metrics.index.get_indexer(idx[rows["update"].isin(curve_updates(rows["update"].unique()))])] = True
+    return metrics[keep]
+
+
 def build_curves(store: Store, sel: Selection) -> Report:
     """Success rate and each group's return against samples. The group return is the env's
     episode sum (``log/Episode_Group/<g>``, mean over the episodes that ended in the update) where
     logged, else the mean per-step group reward (``reward/<g>``). At most CURVE_POINTS updates
     per curve (:func:`curve_updates`)."""
-    wanted = ["success_rate", "samples"] + [f"{p}{g}" for g in WEIGHT_GROUPS for p in (EPISODE_GROUP, "reward/")]
-    m = store.metrics(sel, names=wanted)
+    m = store.metrics(sel, names=curve_metric_names())
     present = set(m["name"])
     metrics = ["success_rate"] if "success_rate" in present else []
     for g in WEIGHT_GROUPS:

@@ -89,6 +89,17 @@ def test_run_trains_evaluates_skips_and_forces(here):
         assert len(s.episodes_df(deterministic=False)) == 6 and len(s.episodes_df(deterministic=True)) == 8
     exp = cgx("-c", str(cfg), "db", "export", "--csv", "csv")
     assert exp.exit_code == 0 and {p.name for p in (here / "csv").iterdir()} == {"runs.csv", "metrics.csv", "episodes.csv"}
+    imp = cgx("-c", str(cfg), "db", "import", "--csv", "csv", "--db", "copy.sqlite")
+    assert imp.exit_code == 0 and "2 runs" in imp.output and "14 episodes" in imp.output, imp.output
+    assert _episode_rows(here / "copy.sqlite") == _episode_rows(here / "results.sqlite")
+    again = cgx("-c", str(cfg), "db", "import", "--csv", "csv", "--db", "copy.sqlite")
+    assert again.exit_code == 2 and "clashes with run" in again.stderr
+    rerun = cgx("-c", str(cfg), "run", "--task", "toy_push", "--method", "mc+ws", "--seeds", "2", "--profile", "smoke",
+                "--db", "copy.sqlite", "--no-eval")
+    assert rerun.exit_code == 0 and rerun.output.count("skipped; --force re-runs it") == 2, rerun.output
+    bad = cgx("-c", str(cfg), "db", "import", "--csv", "nowhere", "--db", "fresh.sqlite")
+    assert bad.exit_code == 2 and "nowhere/runs.csv: no such file" in bad.stderr
+    assert not (here / "fresh.sqlite").exists()
 
 
 def test_same_seed_twice_gives_identical_episode_rows(here):
@@ -162,7 +173,7 @@ def test_status_without_a_store_is_a_clear_error(here):
     assert res.exit_code == 2 and "no results store" in res.stderr and not (here / "results.sqlite").exists()
 
 
-@pytest.mark.parametrize("command", [["run"], ["eval"], ["status"], ["ls"], ["db", "export"]])
+@pytest.mark.parametrize("command", [["run"], ["eval"], ["status"], ["ls"], ["db", "export"], ["db", "import"]])
 def test_help_renders(command):
     res = cgx(*command, "--help")
     assert res.exit_code == 0 and "Usage" in res.output, res.output

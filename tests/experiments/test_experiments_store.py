@@ -128,3 +128,124 @@ def test_csv_export_of_chosen_tables_and_a_bad_name(tmp_path):
         with pytest.raises(CgxError, match="--table 'metric'"):
             s.export_csv(tmp_path / "csv2", ["metric"])
     assert not (tmp_path / "csv2").exists()  # nothing half-written
+
+
+def _filled_store(path):
+    """Two runs (one with a variant, one interrupted), metrics with a NaN, episodes with NULLs."""
+    s = Store(path)
+    a, _ = s.register_run(**RUN)
+    b, _ = s.register_run(**{**RUN, "variant": "lr=1e-4", "seed": 3, "config_hash": "def"})
+    s.start_run(a, git_commit="c0ffee", git_dirty=False, versions={"mujoco": "4.0.0"})
+    for u in (1, 2):
+        s.record_update(a, u, {"success_rate": 0.25 * u, "loss": float("nan"), "lr": 1 / 3},
+                        samples=10 * u, samples_per_s=5.5, train_seconds=1.25 * u)
+    s.write_episodes(a, 2, True, [{"episode": 0, "outcome": "success", "success": True, "completion_time": 1.5,
+                                   "final_distance": 0.1, "hook_height": 0.3},
+                                  {"episode": 1, "outcome": "timeout", "success": False}])
+    s.finish_run(a)
+    s.start_run(b, git_commit=None, git_dirty=None)
+    s.record_update(b, 1, {"success_rate": 0.0}, samples=10, samples_per_s=None, train_seconds=0.5)
+    return s
+
+
+def _dump(path):
+    with sqlite3.connect(path) as c:
+        return {t: c.execute(f"SELECT * FROM {t} ORDER BY 1, 2, 3").fetchall() for t in ("runs", "metrics", "episodes")}
+
+
+def test_csv_import_gives_back_the_exported_store_exactly(tmp_path):
+    with _filled_store(tmp_path / "a.sqlite") as s:
+        s.export_csv(tmp_path / "csv")
+    with Store(tmp_path / "b.sqlite") as t:
+        assert t.import_csv(tmp_path / "csv") == {"runs": 2, "metrics": 7, "episodes": 2}
+        assert t.register_run(**RUN)[1] == "skip"  # the imported finished run is not trained again
+        t.export_csv(tmp_path / "again")
+    assert _dump(tmp_path / "a.sqlite") == _dump(tmp_path / "b.sqlite")
+    for name in ("runs.csv", "metrics.csv", "episodes.csv"):
+        assert (tmp_path / "csv" / name).read_bytes() == (tmp_path / "again" / name).read_bytes()
+
+
+def test_csv_import_reads_runs_alone_and_refuses_clashes_whole(tmp_path):
+    with _filled_store(tmp_path / "a.sqlite") as s:
+        s.export_csv(tmp_path / "runs-only", ["runs"])
+        s.export_csv(tmp_path / "csv")
+        before = _dump(tmp_path / "a.sqlite")
+        with pytest.raises(CgxError, match=r"runs.csv: run 1 \(toy_push mc\+ws - seed 0\) clashes with run 1"):
+            s.import_csv(tmp_path / "csv")
+    assert _dump(tmp_path / "a.sqlite") == before
+    with Store(tmp_path / "b.sqlite") as t:
+        assert t.import_csv(tmp_path / "runs-only") == {"runs": 2}
+        assert len(t.metrics_df()) == 0 and len(t.runs_df()) == 2
+
+
+@pytest.mark.parametrize("table, edit, message", [
+    ("episodes", lambda text: text.replace("\n1,", "\n9,", 1), "episodes.csv: run_id 9 is in no runs.csv row"),
+    ("metrics", lambda text: text.replace("success_rate,0.5", "success_rate,half"),
+     r"metrics.csv, line \d+: 'value' = 'half' is not real"),
+    ("runs", lambda text: text.replace("config_hash", "hash", 1), "runs.csv: unknown column 'hash'"),
+])
+def test_csv_import_names_the_bad_file_and_writes_nothing(tmp_path, table, edit, message):
+    with _filled_store(tmp_path / "a.sqlite") as s:
+        s.export_csv(tmp_path / "csv")
+    path = tmp_path / "csv" / f"{table}.csv"
+    path.write_text(edit(path.read_text()))
+    with Store(tmp_path / "b.sqlite") as t:
+        with pytest.raises(CgxError, match=message):
+            t.import_csv(tmp_path / "csv")
+        assert len(t.runs_df()) == 0 and len(t.episodes_df()) == 0
+    with pytest.raises(CgxError, match="no such file"):
+        Store(tmp_path / "c.sqlite").import_csv(tmp_path / "nowhere")
+
+
+def test_an_older_store_gains_the_versions_column(tmp_path):
+    db = tmp_path / "old.sqlite"
+    with sqlite3.connect(db) as c:  # the runs table as it was before `versions`
+        c.execute("""CREATE TABLE runs (id INTEGER PRIMARY KEY, task TEXT NOT NULL, method TEXT NOT NULL,
+                     variant TEXT NOT NULL DEFAULT '', seed INTEGER NOT NULL, profile TEXT NOT NULL,
+                     config_json TEXT NOT NULL, config_hash TEXT NOT NULL, git_commit TEXT, git_dirty INTEGER,
+                     status TEXT NOT NULL DEFAULT 'pending', started_at TEXT, finished_at TEXT,
+                     updates INTEGER NOT NULL DEFAULT 0, total_updates INTEGER NOT NULL DEFAULT 0,
+                     samples INTEGER NOT NULL DEFAULT 0, samples_per_s REAL, train_seconds REAL NOT NULL DEFAULT 0,
+                     run_dir TEXT, error TEXT, resumes INTEGER NOT NULL DEFAULT 0, resumed_from INTEGER,
+                     UNIQUE (config_hash, seed))""")
+        c.execute("INSERT INTO runs (task, method, seed, profile, config_json, config_hash) "
+                  "VALUES ('t', 'm', 0, 'p', '{}', 'h')")
+    with Store(db) as s:
+        assert _columns(db, "runs")[-1] == "versions"
+        before = s.start_run(1, git_commit=None, git_dirty=None, versions={"mujoco": "4.0.0", "torch": "2.13.0"})
+        assert before["versions"] is None and s.get_run(1)["versions"] == '{"mujoco": "4.0.0", "torch": "2.13.0"}'
+        assert list(s.runs_df()["versions"]) == ['{"mujoco": "4.0.0", "torch": "2.13.0"}']
+
+
+def test_version_changes_name_each_library_that_moved():
+    from cgx.experiments.train import library_versions, version_changes
+
+    now = {"python": "3.11.7", "mujoco": "4.1.0", "torch": "2.13.0"}
+    assert version_changes('{"python": "3.11.7", "mujoco": "4.0.0", "torch": "2.13.0"}', now) == [
+        "mujoco 4.0.0 -> 4.1.0"]
+    assert version_changes(None, now) == [] and version_changes("", now) == []
+    assert version_changes({"mujoco": "4.1.0"}, now) == []  # a library not recorded then is no change
+    assert {"python", "mujoco", "torch", "rsl-rl-lib", "numpy"} <= set(library_versions())
+
+
+def test_a_retried_failure_is_not_reported_again(tmp_path):
+    import io
+
+    from rich.console import Console
+
+    from cgx.experiments.progress import SweepProgress
+
+    with Store(tmp_path / "r.sqlite") as s:
+        rid, _ = s.register_run(**RUN)
+        s.fail_run(rid, "TypeError: old")
+        out = io.StringIO()
+        prog = SweepProgress(tmp_path / "r.sqlite", [{"run_id": rid, "key": "k", "total_updates": 3}],
+                             console=Console(file=out, width=120))
+        with prog:
+            prog.poll()  # the worker has not picked it up yet: still the old failure
+            assert "failed" not in out.getvalue()
+            s.start_run(rid, git_commit=None, git_dirty=None)
+            prog.poll()
+            s.fail_run(rid, "ValueError: new")
+            prog.poll()
+        assert "failed: ValueError: new" in out.getvalue() and "old" not in out.getvalue()

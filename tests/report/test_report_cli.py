@@ -359,3 +359,37 @@ def test_groups_sort_plain_methods_first_then_each_variant_as_a_block():
     groups = [("mc+ws", "b"), ("ppo", "b"), ("mc+ws", "a"), ("mc+ws", ""), ("ppo", ""), ("ppo+ws", "b")]
     assert sorted(groups, key=lambda g: group_key(*g)) == [
         ("ppo", ""), ("mc+ws", ""), ("mc+ws", "a"), ("ppo", "b"), ("ppo+ws", "b"), ("mc+ws", "b")]
+
+
+def test_a_thin_export_imports_to_the_same_curves_and_schedule(tmp_path):
+    """`cgx db export --for-reports` keeps ~5 % of the metrics; a store imported from it gives the
+    curves and schedule the whole store gives (500 updates: the curves are decimated every 3rd)."""
+    from cgx.experiments.store import Store
+
+    full = tmp_path / "full.sqlite"
+    with Store(full) as s:
+        for seed in (0, 1):
+            rid, _ = s.register_run(task="box_push", method="mc+ws", variant="", seed=seed, profile="cpu",
+                                    config={}, config_hash="h", total_updates=500, run_dir="r")
+            s.start_run(rid, git_commit=None, git_dirty=None)
+            for u in range(1, 501):
+                w = min(1.0, max(0.0, (u - 100) / 200))
+                vals = {"success_rate": (u * (seed + 3)) % 7 / 7, "samples": 1024.0 * u, "loss/value": 1.0 / u,
+                        "log/Episode_Group/task": float(u + seed), "reward/exploration": 0.1 * seed,
+                        "weight/task": 0.1 + 0.65 * w, "weight/exploration": 0.75 - 0.74 * w}
+                s.record_update(rid, u, vals, samples=1024 * u, samples_per_s=1.0, train_seconds=float(u))
+            s.finish_run(rid)
+    exp = runner.invoke(app, ["db", "export", "--db", str(full), "--csv", str(tmp_path / "thin"), "--for-reports"])
+    assert exp.exit_code == 0, exp.output
+    thin_rows = len(pd.read_csv(tmp_path / "thin" / "metrics.csv"))
+    assert thin_rows < 0.5 * 2 * 500 * 7 and "loss/value" not in set(pd.read_csv(tmp_path / "thin" / "metrics.csv")["name"])
+    imp = runner.invoke(app, ["db", "import", "--csv", str(tmp_path / "thin"), "--db", str(tmp_path / "thin.sqlite")])
+    assert imp.exit_code == 0, imp.output
+    for name in ("curves", "schedule"):
+        for db in ("full", "thin"):
+            res = runner.invoke(app, ["report", name, "--db", str(tmp_path / f"{db}.sqlite"),
+                                      "--out", str(tmp_path / f"{db}-out")])
+            assert res.exit_code == 0, res.output
+        a = pd.read_csv(tmp_path / "full-out" / f"{name}.csv")
+        b = pd.read_csv(tmp_path / "thin-out" / f"{name}.csv")
+        assert len(a) >= 8 and a.equals(b), name  # schedule: 4 knots a group
