@@ -121,6 +121,7 @@ seeds: 5
 
 evaluation:                     # episodes per run: profiles.<name>.eval_episodes
   deterministic: true           # mean action; --stochastic samples
+  also_stochastic: true         # cgx run evaluates with sampled actions too (the reports' --stochastic)
   seed_offset: 10000
 
 paths:

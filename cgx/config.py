@@ -225,6 +225,10 @@ class EvaluationConfig:
 
     deterministic: bool = True
     seed_offset: int = 10_000
+    # `cgx run` evaluates a second time with sampled actions (the other rule), so both are in the
+    # store while the checkpoint is at hand: one policy scored 37.5 % with the mean action and
+    # 94.5 % sampling (box PPO+WS seed 3, reports/tuning.md, seventh pass).
+    also_stochastic: bool = False
 
 
 @dataclass

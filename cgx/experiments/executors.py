@@ -73,9 +73,13 @@ def run_one(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: d
             if not no_eval:
                 from cgx.experiments.evaluate import evaluate_run
 
+                kwargs = dict(eval_kwargs or {})
                 with Store(db_path) as store:
-                    ev = evaluate_run(store, store.get_run(spec.run_id), **(eval_kwargs or {}))
-                out["eval"] = ev
+                    ev = evaluate_run(store, store.get_run(spec.run_id), **kwargs)
+                    out["eval"] = ev
+                    if spec.raw.get("evaluation", {}).get("also_stochastic") and ev["deterministic"]:
+                        kwargs["deterministic"] = False
+                        out["eval_stochastic"] = evaluate_run(store, store.get_run(spec.run_id), **kwargs)
             with Store(db_path) as store:
                 store.finish_run(spec.run_id)
         out["status"] = "finished"

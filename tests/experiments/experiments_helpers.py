@@ -9,9 +9,11 @@ import yaml
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def write_config(tmp_path: Path, **smoke) -> Path:
-    """experiments.yaml plus a toy_push task whose 2 s episodes end inside a smoke run."""
+def write_config(tmp_path: Path, also_stochastic: bool = False, **smoke) -> Path:
+    """experiments.yaml plus a toy_push task whose 2 s episodes end inside a smoke run; ``cgx run``
+    evaluates with the mean action only unless ``also_stochastic`` (the episode counts below)."""
     raw = yaml.safe_load((ROOT / "experiments.yaml").read_text())
+    raw["evaluation"]["also_stochastic"] = also_stochastic
     raw["tasks"]["toy_push"] = {"sets": [], "episode_length_s": 2.0, "goal_radius": 1.0}
     raw["profiles"]["smoke"].update(smoke)
     path = tmp_path / "exp.yaml"

@@ -36,7 +36,8 @@ def test_box_push_smoke_sweep_writes_finished_runs_and_valid_outcomes(tmp_path):
         metrics = s.metrics_df()
     assert len(runs) == 2 and set(runs["status"]) == {"finished"} and set(runs["task"]) == {"box_push"}
     smoke_episodes = 4
-    assert eps.groupby("run_id").size().tolist() == [smoke_episodes, smoke_episodes]
+    # experiments.yaml's evaluation.also_stochastic: each run is evaluated with the mean action and sampling
+    assert eps.groupby(["run_id", "deterministic"]).size().tolist() == [smoke_episodes] * 4
     assert set(eps["outcome"]) <= set(OUTCOMES)
     assert ((eps["success"] == 1) == (eps["outcome"] == "success")).all()
     assert {"reward/task", "reward/exploration", "reward/regularisation", "weight/exploration"} <= set(metrics["name"])

@@ -115,6 +115,16 @@ def test_same_seed_twice_gives_identical_episode_rows(here):
     assert res.exit_code == 0 and _episode_rows(here / "c.sqlite") != a  # another seed, other rows
 
 
+def test_run_evaluates_both_ways_with_also_stochastic(here):
+    cfg = write_config(here, also_stochastic=True, eval_episodes=5)
+    res = cgx("-c", str(cfg), "run", "--task", "toy_push", "--method", "ppo", "--seeds", "1", "--profile", "smoke")
+    assert res.exit_code == 0, res.output
+    with Store("results.sqlite") as s:
+        eps = s.episodes_df()
+    assert eps.groupby("deterministic").size().to_dict() == {0: 5, 1: 5}
+    assert set(eps["checkpoint"]) == {4}
+
+
 def test_grid_variants_run_into_their_own_folders(here):
     cfg = write_config(here, updates=2)
     res = cgx("-c", str(cfg), "run", "--task", "toy_push", "--method", "mc+ws", "--seeds", "1", "--profile", "smoke",
