@@ -15,6 +15,7 @@ is at float32 rounding level.
 from __future__ import annotations
 
 import contextlib
+import inspect
 import io
 import json
 import logging
@@ -44,7 +45,9 @@ def export_policy(policy: Any, out_dir: str | Path, name: str = "policy") -> dic
     jit_model.to("cpu").eval()
     torch.jit.script(jit_model).save(str(paths["torchscript"]))
 
-    onnx_model = policy.as_onnx(verbose=False)
+    # rsl-rl-lib 5.5.0-5.5.1 take as_onnx(verbose), 5.5.2 dropped the argument.
+    takes_verbose = "verbose" in inspect.signature(policy.as_onnx).parameters
+    onnx_model = policy.as_onnx(verbose=False) if takes_verbose else policy.as_onnx()
     onnx_model.to("cpu").eval()
     quiet = logging.getLogger("torch.onnx")
     level = quiet.level
