@@ -102,7 +102,8 @@ def fig5(rates: pd.DataFrame, outcomes: Sequence[str], subtitles: dict[str, str]
     # <= a two-column page, unless ablation blocks make more groups than fit there readably
     widest = 7.2 if sum(n_labels) <= 10 else 12.0
     width = min(widest, max(3.4, 0.7 + sum(per_group * n + 0.35 for n in n_labels)))
-    rotate = max(n_labels) > 3
+    # rotated when the labels would meet: many groups, or long labels ("PPO [exploration-led-capped]")
+    rotate = max(n_labels) > 3 or rates["label"].str.len().max() > 14
     fig = new_figure(width, 2.5 if rotate else 2.2)
     axes = fig.subplots(1, len(tasks), sharey=True, squeeze=False, gridspec_kw={"width_ratios": n_labels})[0]
     bar_w = 0.84 / len(outcomes)
