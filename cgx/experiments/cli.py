@@ -472,8 +472,6 @@ def register(app: typer.Typer) -> None:
             from cgx.errors import CgxError
             from cgx.experiments.store import Store
 
-            if not (csv / "runs.csv").is_file():
-                raise CgxError(f"{csv / 'runs.csv'}: no such file (give the folder `cgx db export --csv` wrote)")
             db_path = db
             if db_path is None:
                 raw, source = _base_raw(ctx)
