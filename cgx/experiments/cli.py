@@ -438,7 +438,7 @@ def register(app: typer.Typer) -> None:
         table: Optional[List[str]] = typer.Option(None, "--table", help="Only this table: runs, metrics or episodes "
                                                   "(repeatable; default: all three; metrics is the big one)."),
         for_reports: bool = typer.Option(False, "--for-reports", help="metrics.csv with only the rows the reports "
-                                         "read (curve metrics at the plotted updates, the weights): ~5 % of the "
+                                         "read (curve metrics at the plotted updates, the weights): ~11 % of the "
                                          "table, small enough to commit; `cgx db import` of it gives the same curves."),
     ) -> None:
         """Export the store's tables as CSV."""

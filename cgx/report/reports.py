@@ -182,7 +182,8 @@ def curve_metric_names() -> list[str]:
 def thin_for_reports(metrics: pd.DataFrame) -> pd.DataFrame:
     """The rows of a metrics table (run_id, update, name, value) that the reports read: the curve
     metrics at the updates :func:`curve_updates` shows and every ``weight/*`` row (the schedule's
-    knots are found across runs). About 5 % of the table, small enough to commit, and an import of
+    knots are found across runs). About 11 % of the table for 1200-update runs (the weights are most
+    of it), small enough to commit, and an import of
     it gives the same curves.csv and schedule.csv as the whole table."""
     curve = metrics["name"].isin(curve_metric_names())
     keep = metrics["name"].str.startswith("weight/").to_numpy().copy()
