@@ -210,22 +210,25 @@ def status_rows(store) -> list[dict]:
     from cgx.experiments.train import is_locked
 
     df = store.runs_df()
-    ev = {}
-    for run_id, n, succ in store.db.execute(
-            """SELECT run_id, COUNT(*), AVG(success) FROM episodes e WHERE deterministic = 1 AND checkpoint =
-               (SELECT MAX(checkpoint) FROM episodes e2 WHERE e2.run_id = e.run_id AND e2.deterministic = 1)
-               GROUP BY run_id""").fetchall():
-        ev[run_id] = (n, succ)
+    ev: dict[tuple[int, int], tuple[int, float]] = {}  # (run, deterministic) -> episodes, success
+    for run_id, det, n, succ in store.db.execute(
+            """SELECT run_id, deterministic, COUNT(*), AVG(success) FROM episodes e WHERE checkpoint =
+               (SELECT MAX(checkpoint) FROM episodes e2 WHERE e2.run_id = e.run_id
+                AND e2.deterministic = e.deterministic)
+               GROUP BY run_id, deterministic""").fetchall():
+        ev[(run_id, int(det))] = (n, succ)
     rows = []
     for r in df.to_dict("records"):
         live = bool(r["run_dir"]) and r["status"] == "running" and is_locked(r["run_dir"])
         shown = "interrupted" if r["status"] == "running" and not live else r["status"]
-        n, succ = ev.get(r["id"], (0, None))
+        n, succ = ev.get((r["id"], 1), (0, None))
+        n_s, succ_s = ev.get((r["id"], 0), (0, None))
         rows.append({"id": r["id"], "task": r["task"], "method": r["method"], "variant": r["variant"],
                      "seed": r["seed"], "profile": r["profile"], "status": r["status"], "shown_status": shown,
                      "updates": r["updates"], "total_updates": r["total_updates"],
                      "samples_per_s": r["samples_per_s"], "train_success": r["train_success"],
-                     "eval_episodes": n, "eval_success": succ, "config_hash": r["config_hash"],
+                     "eval_episodes": n, "eval_success": succ,
+                     "eval_sampled_episodes": n_s, "eval_sampled_success": succ_s, "config_hash": r["config_hash"],
                      "run_dir": r["run_dir"], "error": r["error"]})
     return rows
 
@@ -322,17 +325,19 @@ def _status(ctx, db, task, method, status, as_json):
     one_task = len(tasks) == 1  # a column that says the same on every row goes into the title
     title = (f"{len(rows)} run{'' if len(rows) == 1 else 's'}" + (f", {tasks[0]}" if one_task else "")
              + (f", profile {profiles[0]}" if one_profile else ""))
-    table = Table(title=title, box=box.SIMPLE_HEAD, collapse_padding=True, pad_edge=False,
-                  caption="train: success of the training episodes at the last update; eval: of the "
-                          "evaluation episodes (their number); sps: samples/s (shown from 90 columns "
-                          "when several tasks are listed)")
     show_sps = one_task or console.width >= 90  # a narrow terminal keeps task and method readable
+    show_sampled = any(r["eval_sampled_episodes"] for r in rows)
     cols = ["id"] + ([] if one_task else ["task"]) + ["method", "seed"] + ([] if one_profile else ["profile"]) + [
-        "status", "updates"] + (["sps"] if show_sps else []) + ["train", "eval"]
+        "status", "updates"] + (["sps"] if show_sps else []) + ["train", "eval"] + (["sampled"] if show_sampled else [])
+    caption = ("train: success of the training episodes at the last update; eval: of the evaluation episodes "
+               "with the mean action (their number), at the newest evaluated checkpoint; "
+               + ("sampled: the same with sampled actions (`cgx eval --stochastic`); " if show_sampled else "")
+               + "sps: samples/s (shown from 90 columns when several tasks are listed)")
+    table = Table(title=title, box=box.SIMPLE_HEAD, collapse_padding=True, pad_edge=False, caption=caption)
     for col in cols:
         table.add_column(col, justify="right" if col in ("id", "seed", "updates", "sps") else "left",
                          no_wrap=col not in ("task", "method"), overflow="fold",
-                         min_width={"method": 12, "eval": 10, "sps": 5}.get(col))
+                         min_width={"method": 12, "eval": 10, "sampled": 10, "sps": 5}.get(col))
     colour = {"finished": "green", "running": "cyan", "failed": "red", "interrupted": "yellow", "pending": "white"}
 
     def pct(x):
@@ -349,8 +354,10 @@ def _status(ctx, db, task, method, status, as_json):
                   f"{r['updates']}/{r['total_updates']}"]
         if show_sps:
             cells.append("-" if sps is None or (isinstance(sps, float) and math.isnan(sps)) else f"{sps / 1000:.1f}k")
-        cells += [pct(r["train_success"]),
-                  f"{pct(r['eval_success'])} ({r['eval_episodes']})" if r["eval_episodes"] else "-"]
+        cells += [pct(r["train_success"])]
+        for kind in ["eval"] + (["eval_sampled"] if show_sampled else []):
+            n = r[f"{kind}_episodes"]
+            cells.append(f"{pct(r[f'{kind}_success'])} ({n})" if n else "-")
         table.add_row(*cells)
     console.print(table)
 

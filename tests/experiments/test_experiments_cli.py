@@ -68,9 +68,11 @@ def test_run_trains_evaluates_skips_and_forces(here):
     status = cgx("-c", str(cfg), "status", "--json")
     rows = json.loads(status.output)
     assert [r["status"] for r in rows] == ["finished", "finished"] and rows[0]["eval_episodes"] == 4
+    assert rows[0]["eval_sampled_episodes"] == 0 and rows[0]["eval_sampled_success"] is None
     ls = cgx("-c", str(cfg), "ls")
     assert ls.exit_code == 0 and "2 runs, toy_push, profile smoke" in ls.output  # one task: in the title
     assert " task " not in ls.output and "finished" in ls.output
+    assert ls.output.count("(4)") == 2 and "sampled" not in ls.output  # mean-action evaluations only
     # One run's progress: windows of --every updates, the window means of the logged metrics.
     prog = json.loads(cgx("-c", str(cfg), "status", "--run", str(rows[0]["id"]), "--every", "3", "--json").output)
     assert [p["updates"] for p in prog] == ["1-3", "4-4"]
@@ -123,6 +125,13 @@ def test_run_evaluates_both_ways_with_also_stochastic(here):
         eps = s.episodes_df()
     assert eps.groupby("deterministic").size().to_dict() == {0: 5, 1: 5}
     assert set(eps["checkpoint"]) == {4}
+    # `cgx status` shows both evaluations: mean action (eval) and sampled actions (sampled)
+    row = json.loads(cgx("-c", str(cfg), "status", "--json").output)[0]
+    for det, key in ((1, "eval"), (0, "eval_sampled")):
+        sel = eps[eps["deterministic"] == det]
+        assert row[f"{key}_episodes"] == 5 and row[f"{key}_success"] == pytest.approx(sel["success"].mean())
+    table = cgx("-c", str(cfg), "status")
+    assert table.exit_code == 0 and "sampled" in table.output and table.output.count("(5)") == 2
 
 
 def test_grid_variants_run_into_their_own_folders(here):
