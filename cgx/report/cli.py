@@ -12,7 +12,8 @@ import typer
 report_app = typer.Typer(
     help=(
         "Figures, tables and statistics from the results store. Each report writes "
-        "OUT/NAME.png, .pdf and .csv (the plotted numbers); `table` also writes .md and .tex."
+        "OUT/NAME.png, .pdf and .csv (the plotted numbers); `table` also writes .md and .tex; "
+        "`runs` (one row per run) writes .csv and .md."
     ),
     no_args_is_help=True,
 )
@@ -90,6 +91,8 @@ _DOCS = {
             "one panel per task; mean over seeds with the seed std (the paper's Fig. 5).",
     "table": "Success and each failure mode (mean ± std over seeds) and completion time per task and method: "
              "CSV, Markdown and LaTeX (booktabs).",
+    "runs": "One row per run (seed): its id, updates, training minutes, every outcome's rate and the other "
+            "evaluation rule's success (sampled actions beside the mean action): CSV and Markdown.",
     "curves": "Training curves: success and each reward group's return against samples, mean ± std over seeds.",
     "dishwasher": "Fraction of steps with an arm joint within 10 % of its limit per method, and the change "
                   "against PPO (the paper reports -59 %).",
@@ -230,7 +233,7 @@ def all_cmd(
         made = 0
         with Store(db_) as store:
             store.runs(sel, need=None)  # an empty store or selection: one clear error, exit 2
-            for name in ("fig5", "table", "curves", "stats", "dishwasher"):
+            for name in ("fig5", "table", "runs", "curves", "stats", "dishwasher"):
                 try:
                     report = getattr(reports, f"build_{name}")(store, sel)
                 except CgxError as err:

@@ -160,6 +160,14 @@ class Store:
         ep["success"] = ep["success"].astype(bool)
         return ep.reset_index(drop=True)
 
+    def episodes_of(self, run_ids, deterministic: bool) -> pd.DataFrame:
+        """All evaluation episodes (every checkpoint) of these runs under one evaluation rule."""
+        ids = tuple(int(i) for i in run_ids)
+        if not ids:
+            return self._query("SELECT * FROM episodes WHERE 0")
+        return self._query(f"SELECT * FROM episodes WHERE deterministic = ? AND run_id IN ({','.join('?' * len(ids))})",
+                           (int(deterministic), *ids))
+
     # -- metrics ---------------------------------------------------------------------------
 
     def metrics(self, sel: Selection, names: list[str] | None = None, prefix: str | None = None) -> pd.DataFrame:

@@ -27,7 +27,7 @@ from cgx.sim.tasks import OUTCOMES
 FIG5_OUTCOMES = ("success", "missed_contact", "tipover", "timeout")
 CURVE_METRICS = ("success_rate", "reward/task", "reward/exploration", "reward/regularisation")
 EPISODE_GROUP = "log/Episode_Group/"  # the env's per-episode group sums, as logged by the trainer
-REPORTS = ("fig5", "table", "curves", "schedule", "goals", "dishwasher", "stats")
+REPORTS = ("fig5", "table", "runs", "curves", "schedule", "goals", "dishwasher", "stats")
 
 
 @dataclass
@@ -152,6 +152,64 @@ def build_table(store: Store, sel: Selection) -> Report:
     tex = tables.latex(header, rows, align, group_col=0, caption=caption)
     fig = figures.table(header, rows, caption)
     return Report("table", data, fig, texts={"md": md, "tex": tex}, notes=_missing_tasks(sel, list(ep["task"].unique())))
+
+
+# ---------------------------------------------------------------------------------------------
+# runs: one row per run (seed)
+# ---------------------------------------------------------------------------------------------
+
+
+def build_runs(store: Store, sel: Selection) -> Report:
+    """Every selected run on its own row: id, updates, training minutes, each outcome's rate at
+    the evaluated checkpoint, and the other evaluation rule's success where the store has it
+    (sampled actions beside the mean action, or the reverse with --stochastic).
+
+    Why: fig5 and the table average over seeds, and a seed that stalls (or a seed that was not run)
+    hides in a mean ± std. This is the list a results README quotes from, and the check that the
+    sweep is complete.
+    """
+    ep = store.episodes(sel)
+    per_seed = stats.seed_rates(ep)
+    outcomes = list(FIG5_OUTCOMES) + ["collision"]  # the table's order; every rate, zeros included
+    outcomes += [c for c in per_seed.columns if c not in OUTCOMES and c not in GROUP + ["seed", "episodes", "completion_time"]]
+    keys = GROUP + ["seed"]
+    runs = store.runs(sel, need="episodes").merge(store.all_runs()[["run_id", "train_seconds"]], on="run_id")
+    ck = ep.groupby("run_id")["checkpoint"].max().rename("checkpoint").reset_index()
+    data = runs[["run_id"] + keys + ["updates", "total_updates", "train_seconds"]].merge(ck, on="run_id")
+    data["train_min"] = data.pop("train_seconds") / 60.0
+    data = data.merge(per_seed[keys + outcomes + ["episodes", "completion_time"]], on=keys, how="left")
+    # the other evaluation rule at the same checkpoint (cgx run's evaluation.also_stochastic)
+    other_name = "sampled" if sel.deterministic else "mean_action"
+    other = store.episodes_of(data["run_id"], not sel.deterministic)
+    other = other.merge(ck, on=["run_id", "checkpoint"])
+    other["success"] = other["success"].astype(float)
+    o = other.groupby("run_id").agg(**{f"{other_name}_success": ("success", "mean"),
+                                       f"{other_name}_episodes": ("success", "size")}).reset_index()
+    data = data.merge(o, on="run_id", how="left")
+    data[f"{other_name}_episodes"] = data[f"{other_name}_episodes"].fillna(0).astype(int)
+    data = _ordered(data)
+    data["profile"] = ep["profile"].iloc[0]
+    data = data[["task", "method", "variant", "label", "seed", "run_id", "updates", "total_updates", "checkpoint",
+                 "train_min", "episodes"] + outcomes + ["completion_time", f"{other_name}_success",
+                                                          f"{other_name}_episodes", "profile"]]
+
+    other_rule = "sampled actions" if sel.deterministic else "mean action"
+    header = (["Task", "Method", "Seed", "Run", "Updates", "Train (min)", "Success (%)"]
+              + [f"{outcome_name(o)} (%)" for o in outcomes if o != "success"]
+              + ["Completion time (s)", f"Success, {other_rule} (%)"])
+    rows = []
+    for _, r in data.iterrows():
+        rows.append([task_name(r["task"]), r["label"], str(int(r["seed"])), str(int(r["run_id"])),
+                     f"{int(r['updates'])}/{int(r['total_updates'])}", tables.pm(r["train_min"], None, 1.0)]
+                    + [tables.pm(r[o], None, 100.0) for o in ["success"] + [o for o in outcomes if o != "success"]]
+                    + [tables.pm(r["completion_time"], None, 1.0), tables.pm(r[f"{other_name}_success"], None, 100.0)])
+    total = float(np.nansum(data["train_min"]))
+    caption = (f"One row per run ({len(data)} runs, {total:.1f} min of training): outcomes of its evaluation "
+               f"episodes at the evaluated checkpoint, the last one unless --checkpoint ({describe(ep, sel.deterministic)}); the last column "
+               f"is the same checkpoint's success with {other_rule}, where evaluated.")
+    align = ["l", "l"] + ["r"] * (len(header) - 2)
+    md = f"{caption}\n\n" + tables.markdown(header, rows, align)
+    return Report("runs", data, None, texts={"md": md}, notes=_missing_tasks(sel, list(ep["task"].unique())))
 
 
 # ---------------------------------------------------------------------------------------------

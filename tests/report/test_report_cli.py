@@ -92,6 +92,38 @@ def test_table_csv_markdown_latex(synth_db, tmp_path):
     assert "dishwasher_open" in set(df["task"])
 
 
+def test_runs_one_row_per_seed_with_the_other_rule_at_the_same_checkpoint(tmp_path):
+    db = write_sql(tmp_path / "r.sqlite", {("box_push", "ppo", ""): [counts(10, 4), counts(12, 4, 1)],
+                                           ("box_push", "mc+ws", ""): [counts(18, 0, 1)]},
+                   dishwasher=False, metrics=False)
+    conn = sqlite3.connect(db)
+    conn.executemany("UPDATE runs SET train_seconds = ? WHERE id = ?", [(600.0, 1), (900.0, 2), (1500.0, 3)])
+    # sampled actions: run 1 at its evaluated checkpoint (15 of 20 succeed); run 2 only at an
+    # older checkpoint, which is not the one its mean-action row reports
+    conn.executemany("INSERT INTO episodes VALUES (?,?,?,?,?,?,?,?,?,?,?)",
+                     [(1, UPDATES, i, "success" if i < 15 else "timeout", int(i < 15), 3.0 if i < 15 else None,
+                       0.0, 0.0, 1.0, 0, "{}") for i in range(20)]
+                     + [(2, 2, i, "success", 1, 3.0, 0.0, 0.0, 1.0, 0, "{}") for i in range(20)])
+    conn.commit()
+    conn.close()
+    out = tmp_path / "o"
+    report("runs", db, out)
+    df = pd.read_csv(out / "runs.csv", keep_default_na=False, na_values=[""])
+    assert list(zip(df["label"], df["seed"], df["run_id"])) == [("PPO", 0, 1), ("PPO", 1, 2), ("MC+WS", 0, 3)]
+    assert list(df["success"]) == pytest.approx([0.5, 0.6, 0.9]) and list(df["tipover"]) == pytest.approx([0, 0.05, 0.05])
+    assert list(df["train_min"]) == pytest.approx([10.0, 15.0, 25.0]) and (df["checkpoint"] == UPDATES).all()
+    assert df["sampled_success"].iloc[0] == pytest.approx(0.75) and df["sampled_success"].iloc[1:].isna().all()
+    assert list(df["sampled_episodes"]) == [20, 0, 0] and (df["episodes"] == 20).all()
+    md = (out / "runs.md").read_text()
+    assert "3 runs, 50.0 min of training" in md
+    assert "| Box pushing | PPO | 0 | 1 | 10/10 | 10.0 | 50.0 | 20.0 | 0.0 | 30.0 | 0.0 | 5.5 | 75.0 |" in md
+    # --stochastic: the sampled episodes lead, and the mean action is the other rule
+    report("runs", db, out, "--stochastic")
+    df = pd.read_csv(out / "runs.csv")
+    assert list(df["run_id"]) == [1, 2] and df["success"].iloc[0] == pytest.approx(0.75)
+    assert df["mean_action_success"].iloc[0] == pytest.approx(0.5) and np.isnan(df["mean_action_success"].iloc[1])
+
+
 def test_curves_mean_and_std_over_seeds(synth_db, tmp_path):
     out = tmp_path / "o"
     report("curves", synth_db, out)
@@ -229,7 +261,7 @@ def test_newest_run_per_seed_and_last_checkpoint_count(tmp_path):
     assert s["mean"] == 1.0 and s["n_seeds"] == 1
 
 
-@pytest.mark.parametrize("name", ["fig5", "table", "curves", "stats", "dishwasher", "schedule"])
+@pytest.mark.parametrize("name", ["fig5", "table", "runs", "curves", "stats", "dishwasher", "schedule"])
 def test_missing_store_is_one_line_exit_2(tmp_path, name):
     result = runner.invoke(app, ["report", name, "--db", str(tmp_path / "none.sqlite"), "--out", str(tmp_path / "o")])
     assert result.exit_code == 2
@@ -276,6 +308,7 @@ def test_report_all(sql_db, tmp_path):
     report("all", sql_db, out)
     for name in ["fig5", "table", "curves", "stats", "dishwasher", "schedule"]:
         assert (out / f"{name}.png").exists()
+    assert (out / "runs.md").exists() and (out / "runs.csv").exists()  # a list: no figure
 
 
 def test_write_leaves_nothing_half_written(tmp_path):
