@@ -22,8 +22,12 @@ from typing import Any
 from cgx.config import Config, from_raw
 from cgx.errors import CgxError
 
-# Profile fields that never change what training computes: how fast it goes (threads), how often
-# it checkpoints, how many evaluation episodes follow. Changing them must not force a retrain.
+# Profile fields that do not define the experiment: how fast it goes (threads), how often it
+# checkpoints, how many evaluation episodes follow. Changing them must not force a retrain. One
+# caveat: torch splits its float sums by thread count, so torch_threads moves the learner's last
+# bits (one mc+ws update on 512 envs: parameters differ by up to 4e-8 between 1 and 2 threads) and
+# a run repeats bit for bit only at the torch_threads its config.yaml records. sim_threads does
+# not change the physics (tests/sim: 1 and 2 MuJoCo threads give identical rollouts).
 EXECUTION_ONLY = ("torch_threads", "sim_threads", "save_interval", "eval_episodes")
 # Profile and task fields added after runs were stored: unset (None), they are left out of the hash,
 # so a finished run keeps its identity.
