@@ -100,8 +100,10 @@ profiles:
     learning_rate: 1.0e-4
     save_interval: 50
     eval_episodes: 200
-    torch_threads: 2            # learner and MuJoCo rollout take turns, so both can use both cores
-    sim_threads: 2              # (7-11k samples/s measured at 256 envs, reports/tuning.md)
+    torch_threads: 1            # per run; cgx run trains cores // torch_threads runs at once. On 2 cores
+    sim_threads: 1              # a 2-thread run was no faster than a 1-thread one, so two 1-thread runs
+                                # side by side give 1.8x the samples/s (reports/tuning.md, eighth pass;
+                                # runs 1-33 used 2 threads each, one run at a time)
     # Learner settings the paper leaves open (reports/tuning.md, points 2 and 8):
     init_std: 0.3               # rsl_rl's 1.0 flails the arm over its whole range at 50 Hz
     actor_output_init_gain: 0.01  # the untrained policy stands still (no seed-dependent drift)

@@ -93,7 +93,7 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
 
     if executor not in EXECUTORS:
         raise CgxError(f"--executor {executor!r}: must be one of {', '.join(EXECUTORS)}")
-    if jobs < 1:
+    if jobs is not None and jobs < 1:
         raise CgxError(f"--jobs {jobs}: must be at least 1")
     if executor == "slurm" and shutil.which("sbatch") is None:
         raise CgxError("--executor slurm: sbatch is not on PATH (run on a Slurm login node; "
@@ -154,6 +154,13 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
         console.print(f"{s.key}: finished before (config {s.config_hash}), skipped; --force re-runs it",
                       highlight=False, soft_wrap=True)
     results = []
+    if todo and jobs is None:
+        from cgx.experiments.executors import auto_jobs
+
+        jobs = auto_jobs(todo) if executor == "local" else 1
+        if jobs > 1 and not as_json:
+            console.print(f"{len(todo)} runs to do: {jobs} at a time (--jobs {jobs}; the cores at the profile's "
+                          f"torch_threads each)", highlight=False, soft_wrap=True)
     if todo:
         info = [{"run_id": s.run_id, "key": s.key, "total_updates": s.total_updates} for s in todo]
         slurm = {"partition": slurm_partition, "timeout_min": slurm_time_min, "cpus_per_task": slurm_cpus}
@@ -372,7 +379,7 @@ def register(app: typer.Typer) -> None:
         seeds: Optional[int] = typer.Option(None, "--seeds", help="Seeds 0..N-1 (default: experiments.yaml's seeds)."),
         seed_list: Optional[str] = typer.Option(None, "--seed-list", help="Explicit seeds, e.g. 0,1,2."),
         profile: Optional[str] = typer.Option(None, "--profile", "-p", help="paper | cpu | smoke (default: experiments.yaml's profile)."),
-        jobs: int = typer.Option(1, "--jobs", "-j", help="Runs in parallel (threads are split between them)."),
+        jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="Runs in parallel (default, local executor: as many as the cores hold at the profile's torch_threads each, at most the runs to do; a larger J splits the threads between them)."),
         executor: str = typer.Option("local", "--executor", help="local | slurm (| submitit-local, submitit-debug: the submitit path on this machine)."),
         runs_dir: Optional[Path] = typer.Option(None, "--runs-dir", help="Root of the run folders (default: paths.runs)."),
         db: Optional[Path] = typer.Option(None, "--db", help="Results store (default: paths.db)."),

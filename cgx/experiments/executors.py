@@ -36,6 +36,21 @@ def threads_per_run(jobs: int, cores: int | None = None) -> int:
     return max(1, (cores or available_cores()) // max(1, jobs))
 
 
+def auto_jobs(specs: list[RunSpec], cores: int | None = None) -> int:
+    """How many runs to train at once when --jobs is not given: as many as fit on the cores at
+    each run's own profile thread count (so every run gets the threads its profile asks for, and
+    its numbers do not depend on how many others run beside it), at most the runs to do.
+
+    Why not one run at a time: on the 2-core machine a 2-thread run was no faster than a 1-thread
+    one (collection 0.76 s and learning 0.76 s an update either way, box, 512 envs), so two 1-thread
+    runs side by side train 1.8x the samples/s (reports/tuning.md, eighth pass).
+    """
+    if not specs:
+        return 1
+    want = max(max(1, int(s.config().profiles[s.profile].torch_threads)) for s in specs)
+    return max(1, min(len(specs), (cores or available_cores()) // want))
+
+
 def cap_threads(spec: RunSpec, limit: int) -> RunSpec:
     """A copy of ``spec`` whose profile uses at most ``limit`` torch and MuJoCo threads."""
     spec = copy.deepcopy(spec)

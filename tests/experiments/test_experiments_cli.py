@@ -40,6 +40,10 @@ def test_run_trains_evaluates_skips_and_forces(here):
     cfg = write_config(here)
     res = cgx("-c", str(cfg), "run", "--task", "toy_push", "--method", "mc+ws", "--seeds", "2", "--profile", "smoke")
     assert res.exit_code == 0, res.output
+    from cgx.experiments.executors import available_cores
+
+    if available_cores() >= 2:  # no --jobs: the two 1-thread runs train side by side
+        assert "2 runs to do: 2 at a time" in res.output
     with Store("results.sqlite") as s:
         runs = s.runs_df()
         eps = s.episodes_df()

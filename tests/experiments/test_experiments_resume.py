@@ -42,7 +42,9 @@ def test_sigkill_mid_sweep_then_rerun_finishes_every_run_exactly_once(tmp_path):
     total = 60
     cfg = write_config(tmp_path, updates=total, save_interval=5, num_envs=32)
     db = tmp_path / "results.sqlite"
-    cmd = cgx_cmd(cfg, "run", "--task", "toy_push", "--method", "mc+ws", "--seeds", "2", "--profile", "smoke")
+    # --jobs 1: one run at a time, so the kill leaves seed 1 registered but never started
+    cmd = cgx_cmd(cfg, "run", "--task", "toy_push", "--method", "mc+ws", "--seeds", "2", "--profile", "smoke",
+                  "--jobs", "1")
     proc = subprocess.Popen(cmd, cwd=tmp_path, env=_env(), start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.time() + 120

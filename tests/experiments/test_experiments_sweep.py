@@ -202,3 +202,16 @@ def test_an_unset_added_profile_key_keeps_the_hash_and_a_set_one_changes_it():
                           profile="smoke", grid=[], runs_root="runs")
     assert anneal.identity()["profile_cfg"]["std_schedule"] == spec
     assert anneal.train_cfg["algorithm"]["std_schedule"] == spec and anneal.config_hash != plain.config_hash
+
+
+def test_auto_jobs_fills_the_cores_at_each_runs_profile_threads():
+    from cgx.experiments.executors import auto_jobs
+
+    one = _plan()  # the smoke profile: 1 torch thread
+    two = plan_runs(dict(RAW, profiles={**RAW["profiles"], "smoke": {**RAW["profiles"]["smoke"], "torch_threads": 2}}),
+                    "x", tasks=["box_push"], methods=["mc+ws"], ablations=None, seeds=[0, 1, 2], profile="smoke",
+                    grid=[], runs_root="runs")
+    assert auto_jobs(one * 5, cores=2) == 2 and auto_jobs(one * 5, cores=8) == 5  # at most the runs to do
+    assert auto_jobs(one, cores=2) == 1 and auto_jobs([], cores=2) == 1
+    assert auto_jobs(two, cores=2) == 1 and auto_jobs(two, cores=4) == 2 and auto_jobs(two, cores=1) == 1
+    assert auto_jobs(one + two[:1], cores=4) == 2  # the hungriest run sets the share
