@@ -41,9 +41,10 @@ def auto_jobs(specs: list[RunSpec], cores: int | None = None) -> int:
     each run's own profile thread count (so every run gets the threads its profile asks for, and
     its numbers do not depend on how many others run beside it), at most the runs to do.
 
-    Why not one run at a time: on the 2-core machine a 2-thread run was no faster than a 1-thread
-    one (collection 0.76 s and learning 0.76 s an update either way, box, 512 envs), so two 1-thread
-    runs side by side train 1.8x the samples/s (reports/tuning.md, eighth pass).
+    Why not one run at a time with every core: a run's second thread buys little on 2 cores. Two
+    1-thread box runs side by side took 1.66-1.80 s an update each, one 2-thread run alone 1.49 s,
+    so the pair finished (evaluations included) in 39.9 min against 33.0 min for the one run: 1.65x
+    the runs an hour (reports/tuning.md, eighth pass).
     """
     if not specs:
         return 1
