@@ -157,10 +157,10 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
     if todo and jobs is None:
         from cgx.experiments.executors import auto_jobs
 
-        jobs = auto_jobs(todo) if executor == "local" else 1
-        if jobs > 1 and not as_json:
+        jobs = auto_jobs(todo) if executor == "local" else len(todo)  # Slurm: every array task at once
+        if jobs > 1 and executor == "local" and not as_json:
             console.print(f"{len(todo)} runs to do: {jobs} at a time (--jobs {jobs}; the cores at the profile's "
-                          f"torch_threads each)", highlight=False, soft_wrap=True)
+                          f"thread counts each)", highlight=False, soft_wrap=True)
     if todo:
         info = [{"run_id": s.run_id, "key": s.key, "total_updates": s.total_updates} for s in todo]
         slurm = {"partition": slurm_partition, "timeout_min": slurm_time_min, "cpus_per_task": slurm_cpus}
@@ -217,25 +217,35 @@ def status_rows(store) -> list[dict]:
     from cgx.experiments.train import is_locked
 
     df = store.runs_df()
-    ev: dict[tuple[int, int], tuple[int, float]] = {}  # (run, deterministic) -> episodes, success
-    for run_id, det, n, succ in store.db.execute(
-            """SELECT run_id, deterministic, COUNT(*), AVG(success) FROM episodes e WHERE checkpoint =
-               (SELECT MAX(checkpoint) FROM episodes e2 WHERE e2.run_id = e.run_id
-                AND e2.deterministic = e.deterministic)
-               GROUP BY run_id, deterministic""").fetchall():
-        ev[(run_id, int(det))] = (n, succ)
+    # (run, deterministic) -> {checkpoint: (episodes, success)}
+    evals: dict[tuple[int, int], dict[int, tuple[int, float]]] = {}
+    for run_id, det, ckpt, n, succ in store.db.execute(
+            """SELECT run_id, deterministic, checkpoint, COUNT(*), AVG(success) FROM episodes
+               GROUP BY run_id, deterministic, checkpoint""").fetchall():
+        evals.setdefault((run_id, int(det)), {})[int(ckpt)] = (n, succ)
+
+    def pick(run_id: int) -> tuple:
+        """The mean-action evaluation at its newest checkpoint, and the sampled one at the same
+        checkpoint (its newest where the run has no mean-action evaluation): one row, one policy."""
+        det, smp = evals.get((run_id, 1), {}), evals.get((run_id, 0), {})
+        ck_det = max(det) if det else None
+        ck_smp = ck_det if ck_det is not None else (max(smp) if smp else None)
+        n, succ = det.get(ck_det, (0, None))
+        n_s, succ_s = smp.get(ck_smp, (0, None))
+        return ck_det, n, succ, (ck_smp if n_s else None), n_s, succ_s
+
     rows = []
     for r in df.to_dict("records"):
         live = bool(r["run_dir"]) and r["status"] == "running" and is_locked(r["run_dir"])
         shown = "interrupted" if r["status"] == "running" and not live else r["status"]
-        n, succ = ev.get((r["id"], 1), (0, None))
-        n_s, succ_s = ev.get((r["id"], 0), (0, None))
+        ck, n, succ, ck_s, n_s, succ_s = pick(r["id"])
         rows.append({"id": r["id"], "task": r["task"], "method": r["method"], "variant": r["variant"],
                      "seed": r["seed"], "profile": r["profile"], "status": r["status"], "shown_status": shown,
                      "updates": r["updates"], "total_updates": r["total_updates"],
                      "samples_per_s": r["samples_per_s"], "train_success": r["train_success"],
-                     "eval_episodes": n, "eval_success": succ,
-                     "eval_sampled_episodes": n_s, "eval_sampled_success": succ_s, "config_hash": r["config_hash"],
+                     "eval_checkpoint": ck, "eval_episodes": n, "eval_success": succ,
+                     "eval_sampled_checkpoint": ck_s, "eval_sampled_episodes": n_s,
+                     "eval_sampled_success": succ_s, "config_hash": r["config_hash"],
                      "run_dir": r["run_dir"], "error": r["error"]})
     return rows
 
@@ -338,7 +348,7 @@ def _status(ctx, db, task, method, status, as_json):
         "status", "updates"] + (["sps"] if show_sps else []) + ["train", "eval"] + (["sampled"] if show_sampled else [])
     caption = ("train: success of the training episodes at the last update; eval: of the evaluation episodes "
                "with the mean action (their number), at the newest evaluated checkpoint; "
-               + ("sampled: the same with sampled actions (`cgx eval --stochastic`); " if show_sampled else "")
+               + ("sampled: the same checkpoint with sampled actions (`cgx eval --stochastic`); " if show_sampled else "")
                + "sps: samples/s (shown from 90 columns when several tasks are listed)")
     table = Table(title=title, box=box.SIMPLE_HEAD, collapse_padding=True, pad_edge=False, caption=caption)
     for col in cols:
@@ -379,7 +389,7 @@ def register(app: typer.Typer) -> None:
         seeds: Optional[int] = typer.Option(None, "--seeds", help="Seeds 0..N-1 (default: experiments.yaml's seeds)."),
         seed_list: Optional[str] = typer.Option(None, "--seed-list", help="Explicit seeds, e.g. 0,1,2."),
         profile: Optional[str] = typer.Option(None, "--profile", "-p", help="paper | cpu | smoke (default: experiments.yaml's profile)."),
-        jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="Runs in parallel (default, local executor: as many as the cores hold at the profile's torch_threads each, at most the runs to do; a larger J splits the threads between them)."),
+        jobs: Optional[int] = typer.Option(None, "--jobs", "-j", help="Runs in parallel (default, local executor: as many as the cores hold at the profile's thread counts each, at most the runs to do; a larger J splits the threads between them; Slurm: every run at once)."),
         executor: str = typer.Option("local", "--executor", help="local | slurm (| submitit-local, submitit-debug: the submitit path on this machine)."),
         runs_dir: Optional[Path] = typer.Option(None, "--runs-dir", help="Root of the run folders (default: paths.runs)."),
         db: Optional[Path] = typer.Option(None, "--db", help="Results store (default: paths.db)."),

@@ -17,6 +17,7 @@ import os
 import time
 import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
@@ -43,12 +44,12 @@ def auto_jobs(specs: list[RunSpec], cores: int | None = None) -> int:
 
     Why not one run at a time with every core: a run's second thread buys little on 2 cores. Two
     1-thread box runs side by side took 1.66-1.80 s an update each, one 2-thread run alone 1.49 s,
-    so the pair finished (evaluations included) in 39.9 min against 33.0 min for the one run: 1.65x
-    the runs an hour (reports/tuning.md, eighth pass).
+    so the pair finished (evaluations included) in 39.8 min against 33.0 min for the one run: 1.66x
+    the runs an hour in that one measurement (reports/tuning.md, eighth pass).
     """
     if not specs:
         return 1
-    want = max(max(1, int(s.config().profiles[s.profile].torch_threads)) for s in specs)
+    want = max(max(1, int(p.torch_threads), int(p.sim_threads)) for p in (s.config().profiles[s.profile] for s in specs))
     return max(1, min(len(specs), (cores or available_cores()) // want))
 
 
@@ -191,18 +192,31 @@ def _run_inline(payloads, db_path, no_eval, eval_kwargs, poll, poll_interval) ->
     return results
 
 
-def _run_pool(payloads, db_path, jobs, threads, no_eval, eval_kwargs, poll, poll_interval) -> list[dict]:
+def _run_pool(payloads, db_path, jobs, threads, no_eval, eval_kwargs, poll, poll_interval,
+              worker: Callable[..., dict] | None = None) -> list[dict]:
+    """The local executor with J > 1: a spawn process pool; ``worker`` (default :func:`run_one`)
+    is a parameter for the tests."""
     import multiprocessing as mp
 
     results: list[dict] = []
     ctx = mp.get_context("spawn")  # a clean interpreter: no forked torch thread pools or locks
     with ProcessPoolExecutor(max_workers=min(jobs, len(payloads)), mp_context=ctx,
                              initializer=_worker_init, initargs=(threads,)) as pool:
-        pending = {pool.submit(run_one, p, db_path, no_eval, eval_kwargs) for p in payloads}
+        of = {pool.submit(worker or run_one, p, db_path, no_eval, eval_kwargs): p for p in payloads}
+        pending = set(of)
         while pending:
             done, pending = wait(pending, timeout=poll_interval, return_when=FIRST_COMPLETED)
             for fut in done:
-                results.append(fut.result())
+                try:
+                    results.append(fut.result())
+                except BrokenProcessPool as err:
+                    # a worker died (killed, out of memory): run_one could not store the failure,
+                    # and the pool fails every run it had not finished; each is marked failed here
+                    # and resumes from its checkpoint when the sweep is run again
+                    spec = RunSpec.from_json(of[fut])
+                    msg = f"worker process died ({err or 'BrokenProcessPool'}); re-run to resume"
+                    _mark_failed(db_path, spec.run_id, msg)
+                    results.append({"key": spec.key, "run_id": spec.run_id, "status": "failed", "error": msg})
             if poll:
                 poll()
     return results

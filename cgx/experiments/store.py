@@ -225,9 +225,10 @@ class Store:
 
     def start_run(self, run_id: int, *, git_commit: str | None, git_dirty: bool | None,
                   resumed_from: int = 0, updates: int = 0, samples: int = 0,
-                  versions: dict[str, str] | None = None) -> dict:
+                  versions: dict[str, str] | None = None, config: dict | None = None) -> dict:
         """Mark a run as running (by this process) at ``updates`` done; returns the row as it was
-        (so the caller can compare the ``versions`` it last trained with)."""
+        (so the caller can compare the ``versions`` it last trained with). ``config`` replaces
+        ``config_json`` (same hash: e.g. the thread counts a parallel sweep capped)."""
         with self.write():
             row = self.get_run(run_id)
             if row is None:
@@ -240,6 +241,8 @@ class Store:
                 patch["git_commit"], patch["git_dirty"] = git_commit, int(bool(git_dirty))
             if versions is not None:
                 patch["versions"] = json.dumps(versions, sort_keys=True)
+            if config is not None:
+                patch["config_json"] = json.dumps(config, sort_keys=True, default=str)
             if resumed_from > 0:
                 patch["resumes"] = int(row["resumes"] or 0) + 1
                 patch["resumed_from"] = resumed_from

@@ -104,7 +104,7 @@ def write_run_files(spec: RunSpec) -> None:
                            f"{spec.config_hash}); use another --runs-dir, or --force to replace it")
     meta = {"task": spec.task, "method": spec.method, "variant": spec.variant, "seed": spec.seed,
             "profile": spec.profile, "config_hash": spec.config_hash, "git_commit": spec.git_commit,
-            "git_dirty": spec.git_dirty, "run_id": spec.run_id, "versions": library_versions(),
+            "git_dirty": spec.git_dirty, "run_id": spec.run_id, "versions": run_setup(spec),
             "written_at": now()}
     _atomic_write(meta_path, json.dumps(meta, indent=2) + "\n")
     resolved = {"task": spec.task, "method": spec.method, "variant": spec.variant, "seed": spec.seed,
@@ -130,6 +130,14 @@ def library_versions() -> dict[str, str]:
         except metadata.PackageNotFoundError:
             out[name] = "missing"
     return out
+
+
+def run_setup(spec: RunSpec) -> dict[str, str]:
+    """:func:`library_versions` and the run's torch thread count: what a bit-exact repeat needs
+    besides the config. The thread count is not in the config hash (it does not define the
+    experiment), but torch splits its float sums by it, so a resume at another count is flagged."""
+    prof = spec.config().profiles[spec.profile]
+    return library_versions() | {"torch_threads": str(max(1, prof.torch_threads))}
 
 
 def version_changes(old: dict | str | None, new: dict[str, str]) -> list[str]:
@@ -367,14 +375,16 @@ def _train(spec: RunSpec, db_path: str | Path, *, env_factory: Callable | None =
         prev_seconds = float(row.get("train_seconds") or 0.0) if start > 0 else 0.0
         samples_per_update = prof.num_envs * prof.num_steps_per_env
         resumed = start if start < spec.total_updates else 0  # a finished run being evaluated is no resume
-        versions = library_versions()
+        versions = run_setup(spec)
+        # config: what this process runs, thread caps of a parallel sweep included, so that the
+        # evaluation (which reads the stored config) runs at the same thread count
         before = store.start_run(spec.run_id, git_commit=spec.git_commit, git_dirty=spec.git_dirty,
                                  resumed_from=resumed, updates=start, samples=start * samples_per_update,
-                                 versions=versions)
+                                 versions=versions, config=store_config(spec))
         changed = version_changes(before.get("versions"), versions) if start > 0 else []
         if changed:
-            msg = (f"warning: {spec.key} resumes at update {start} under other library versions "
-                   f"({', '.join(changed)}): its numbers mix both")
+            msg = (f"warning: {spec.key} resumes at update {start} under other library versions or "
+                   f"thread count ({', '.join(changed)}): its numbers mix both")
             print(msg, file=sys.stderr, flush=True)
             with open(log_path, "a") as log:
                 print(f"# {now()} {msg}", file=log, flush=True)

@@ -164,18 +164,21 @@ def build_runs(store: Store, sel: Selection) -> Report:
     the evaluated checkpoint, and the other evaluation rule's success where the store has it
     (sampled actions beside the mean action, or the reverse with --stochastic).
 
-    Why: fig5 and the table average over seeds, and a seed that stalls (or a seed that was not run)
-    hides in a mean ± std. This is the list a results README quotes from, and the check that the
-    sweep is complete.
+    Why: fig5 and the table average over seeds, and a seed that stalls hides in a mean ± std.
+    This is the list a results README quotes from. Only runs with evaluation episodes under the
+    chosen rule are listed (``cgx status`` shows the pending, running and failed ones).
     """
     ep = store.episodes(sel)
     per_seed = stats.seed_rates(ep)
     outcomes = list(FIG5_OUTCOMES) + ["collision"]  # the table's order; every rate, zeros included
     outcomes += [c for c in per_seed.columns if c not in OUTCOMES and c not in GROUP + ["seed", "episodes", "completion_time"]]
     keys = GROUP + ["seed"]
-    runs = store.runs(sel, need="episodes").merge(store.all_runs()[["run_id", "train_seconds"]], on="run_id")
+    # the runs are those of ``ep`` (one read of the selection: a store being written to cannot
+    # swap a seed's run between two reads)
     ck = ep.groupby("run_id")["checkpoint"].max().rename("checkpoint").reset_index()
-    data = runs[["run_id"] + keys + ["updates", "total_updates", "train_seconds"]].merge(ck, on="run_id")
+    ids = ep.drop_duplicates("run_id")[["run_id"] + keys]
+    meta = store.all_runs()[["run_id", "updates", "total_updates", "train_seconds"]]
+    data = ids.merge(meta, on="run_id").merge(ck, on="run_id")
     data["train_min"] = data.pop("train_seconds") / 60.0
     data = data.merge(per_seed[keys + outcomes + ["episodes", "completion_time"]], on=keys, how="left")
     # the other evaluation rule at the same checkpoint (cgx run's evaluation.also_stochastic)
@@ -209,7 +212,13 @@ def build_runs(store: Store, sel: Selection) -> Report:
                f"is the same checkpoint's success with {other_rule}, where evaluated.")
     align = ["l", "l"] + ["r"] * (len(header) - 2)
     md = f"{caption}\n\n" + tables.markdown(header, rows, align)
-    return Report("runs", data, None, texts={"md": md}, notes=_missing_tasks(sel, list(ep["task"].unique())))
+    notes = _missing_tasks(sel, list(ep["task"].unique()))
+    if sel.checkpoint is not None:
+        left = sorted(set(store.runs(sel, need="episodes")["run_id"]) - set(data["run_id"]))
+        if left:
+            notes.append(f"runs without evaluation episodes at checkpoint {sel.checkpoint} are left out: "
+                         + ", ".join(map(str, left)))
+    return Report("runs", data, None, texts={"md": md}, notes=notes)
 
 
 # ---------------------------------------------------------------------------------------------

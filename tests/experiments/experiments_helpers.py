@@ -19,3 +19,14 @@ def write_config(tmp_path: Path, also_stochastic: bool = False, **smoke) -> Path
     path = tmp_path / "exp.yaml"
     path.write_text(yaml.safe_dump(raw, sort_keys=False))
     return path
+
+
+def die_on_seed_1(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: dict | None = None) -> dict:
+    """A pool worker that kills its process for seed 1 (as the OOM killer would) and trains the rest."""
+    import os
+
+    from cgx.experiments.executors import run_one
+
+    if spec_json["seed"] == 1:
+        os._exit(9)
+    return run_one(spec_json, db_path, no_eval, eval_kwargs)

@@ -136,6 +136,12 @@ def test_run_evaluates_both_ways_with_also_stochastic(here):
         assert row[f"{key}_episodes"] == 5 and row[f"{key}_success"] == pytest.approx(sel["success"].mean())
     table = cgx("-c", str(cfg), "status")
     assert table.exit_code == 0 and "sampled" in table.output and table.output.count("(5)") == 2
+    # an older checkpoint evaluated with sampled actions afterwards: the row still pairs the
+    # mean-action evaluation with the sampled one of the same checkpoint
+    res = cgx("-c", str(cfg), "eval", "--run", str(row["id"]), "--stochastic", "--checkpoint", "2", "--episodes", "3")
+    assert res.exit_code == 0, res.output
+    row = json.loads(cgx("-c", str(cfg), "status", "--json").output)[0]
+    assert row["eval_checkpoint"] == row["eval_sampled_checkpoint"] == 4 and row["eval_sampled_episodes"] == 5
 
 
 def test_grid_variants_run_into_their_own_folders(here):

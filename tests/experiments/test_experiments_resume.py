@@ -111,7 +111,12 @@ def test_four_parallel_runs_write_every_row(tmp_path):
     assert eps.groupby("run_id").size().tolist() == [4, 4, 4, 4]
     # on this machine's cores, 4 runs get threads split between them
     used = yaml.safe_load((tmp_path / "runs/toy_push/mc/seed0/config.yaml").read_text())
-    assert used["config"]["profiles"]["smoke"]["torch_threads"] == max(1, len(os.sched_getaffinity(0)) // 4)
+    share = max(1, len(os.sched_getaffinity(0)) // 4)
+    assert used["config"]["profiles"]["smoke"]["torch_threads"] == share
+    # the store records the same capped count (the evaluation reads it from there)
+    with Store(tmp_path / "results.sqlite") as s:
+        stored = [json.loads(c)["raw"]["profiles"]["smoke"]["torch_threads"] for c in s.runs_df(with_config=True)["config_json"]]
+    assert stored == [share] * 4
 
 
 @pytest.mark.parametrize("executor", ["submitit-local", "submitit-debug"])
@@ -194,3 +199,73 @@ def test_a_resumed_run_gives_the_numbers_of_an_uninterrupted_one(tmp_path):
     import pandas as pd
 
     pd.testing.assert_frame_equal(straight, resumed)
+
+
+def test_a_resume_at_another_torch_thread_count_warns(tmp_path, capsys):
+    """torch_threads is not in the config hash, but it moves the learner's last bits: a run that
+    resumes at another count says so, and the store and run.json record the count it went on with."""
+    import torch
+
+    from cgx.config import read_yaml
+    from cgx.experiments.executors import cap_threads
+    from cgx.experiments.sweep import plan_runs
+    from cgx.experiments.train import store_config, train
+
+    cfg = write_config(tmp_path, updates=4, save_interval=2, num_envs=16, torch_threads=2)
+    (spec,) = plan_runs(read_yaml(cfg), str(cfg), tasks=["toy_push"], methods=["mc"], ablations=None, seeds=[0],
+                        profile="smoke", grid=[], runs_root=str(tmp_path / "runs"))
+    db = tmp_path / "results.sqlite"
+    with Store(db) as s:
+        spec.run_id, _ = s.register_run(task=spec.task, method=spec.method, variant=spec.variant, seed=0,
+                                        profile=spec.profile, config=store_config(spec),
+                                        config_hash=spec.config_hash, total_updates=4, run_dir=spec.run_dir)
+
+    def crash(info):
+        if info["update"] == 3:
+            raise RuntimeError("simulated crash")
+
+    threads = torch.get_num_threads()
+    try:
+        with pytest.raises(RuntimeError, match="simulated crash"):
+            train(spec, db, on_update=crash)
+        capsys.readouterr()
+        one = cap_threads(spec, 1)
+        assert one.config_hash == spec.config_hash and train(one, db)["resumed_from"] == 2
+    finally:
+        torch.set_num_threads(threads)
+    assert "resumes at update 2" in capsys.readouterr().err and "torch_threads 2 -> 1" in (
+        tmp_path / "runs/toy_push/mc/seed0/train.log").read_text()
+    with Store(db) as s:
+        row = s.get_run(spec.run_id)
+    assert json.loads(row["versions"])["torch_threads"] == "1"
+    assert json.loads(row["config_json"])["raw"]["profiles"]["smoke"]["torch_threads"] == 1
+    meta = json.loads((tmp_path / "runs/toy_push/mc/seed0/run.json").read_text())
+    assert meta["versions"]["torch_threads"] == "1"
+
+
+def test_a_dead_pool_worker_marks_its_runs_failed_instead_of_stopping_the_sweep(tmp_path):
+    from cgx.config import read_yaml
+    from cgx.experiments.executors import _run_pool
+    from cgx.experiments.sweep import plan_runs
+    from cgx.experiments.train import store_config
+
+    from experiments_helpers import die_on_seed_1
+
+    cfg = write_config(tmp_path, updates=2, save_interval=1)
+    specs = plan_runs(read_yaml(cfg), str(cfg), tasks=["toy_push"], methods=["ppo"], ablations=None, seeds=[0, 1],
+                      profile="smoke", grid=[], runs_root=str(tmp_path / "runs"))
+    db = tmp_path / "results.sqlite"
+    with Store(db) as s:
+        for spec in specs:
+            spec.run_id, _ = s.register_run(task=spec.task, method=spec.method, variant=spec.variant, seed=spec.seed,
+                                            profile=spec.profile, config=store_config(spec),
+                                            config_hash=spec.config_hash, total_updates=2, run_dir=spec.run_dir)
+    results = _run_pool([s.to_json() for s in specs], str(db), 2, 1, True, None, None, 0.1, worker=die_on_seed_1)
+    by_seed = {r["key"].rsplit("seed", 1)[1]: r for r in results}
+    assert by_seed["1"]["status"] == "failed" and "worker process died" in by_seed["1"]["error"]
+    with Store(db) as s:
+        rows = {r["seed"]: r for r in s.select_runs()}
+    assert rows[1]["status"] == "failed" and "re-run to resume" in rows[1]["error"]
+    # the other run either finished before the pool broke or is failed the same way: never lost
+    assert rows[0]["status"] in ("finished", "failed") and by_seed["0"]["status"] == rows[0]["status"]
+

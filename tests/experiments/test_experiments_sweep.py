@@ -214,4 +214,8 @@ def test_auto_jobs_fills_the_cores_at_each_runs_profile_threads():
     assert auto_jobs(one * 5, cores=2) == 2 and auto_jobs(one * 5, cores=8) == 5  # at most the runs to do
     assert auto_jobs(one, cores=2) == 1 and auto_jobs([], cores=2) == 1
     assert auto_jobs(two, cores=2) == 1 and auto_jobs(two, cores=4) == 2 and auto_jobs(two, cores=1) == 1
-    assert auto_jobs(one + two[:1], cores=4) == 2  # the hungriest run sets the share
+    assert auto_jobs(one * 3 + two[:1], cores=4) == 2  # the hungriest run sets the share (not 4)
+    sim = plan_runs(dict(RAW, profiles={**RAW["profiles"], "smoke": {**RAW["profiles"]["smoke"], "sim_threads": 2}}),
+                    "x", tasks=["box_push"], methods=["mc+ws"], ablations=None, seeds=[0, 1], profile="smoke",
+                    grid=[], runs_root="runs")
+    assert auto_jobs(sim, cores=2) == 1  # MuJoCo's threads count too

@@ -122,6 +122,10 @@ def test_runs_one_row_per_seed_with_the_other_rule_at_the_same_checkpoint(tmp_pa
     df = pd.read_csv(out / "runs.csv")
     assert list(df["run_id"]) == [1, 2] and df["success"].iloc[0] == pytest.approx(0.75)
     assert df["mean_action_success"].iloc[0] == pytest.approx(0.5) and np.isnan(df["mean_action_success"].iloc[1])
+    # --checkpoint: the runs without episodes there are named, not dropped in silence
+    r = report("runs", db, out, "--stochastic", "--checkpoint", "2")
+    assert list(pd.read_csv(out / "runs.csv")["run_id"]) == [2]
+    assert "at checkpoint 2 are left out: 1" in " ".join(r.output.split())
 
 
 def test_curves_mean_and_std_over_seeds(synth_db, tmp_path):
