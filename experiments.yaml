@@ -101,9 +101,9 @@ profiles:
     save_interval: 50
     eval_episodes: 200
     torch_threads: 1            # per run; cgx run trains cores // torch_threads runs at once. On 2 cores
-    sim_threads: 1              # two 1-thread box runs took 39.8 min together, one 2-thread run alone
-                                # 33.0 min: 1.66x the runs an hour (reports/tuning.md, eighth pass;
-                                # runs 1-33 used 2 threads each, one run at a time)
+    sim_threads: 1              # two 1-thread box runs took 39.8 and 47.7 min a pair, one 2-thread run
+                                # alone 33.0 min: 1.66x and 1.38x the runs an hour. A lone run is faster
+                                # at 2 (reports/tuning.md, eighth pass; runs 1-33 and 38 used 2 threads)
     # Learner settings the paper leaves open (reports/tuning.md, points 2 and 8):
     init_std: 0.3               # rsl_rl's 1.0 flails the arm over its whole range at 50 Hz
     actor_output_init_gain: 0.01  # the untrained policy stands still (no seed-dependent drift)

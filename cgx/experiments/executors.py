@@ -45,7 +45,9 @@ def auto_jobs(specs: list[RunSpec], cores: int | None = None) -> int:
     Why not one run at a time with every core: a run's second thread buys little on 2 cores. Two
     1-thread box runs side by side took 1.66-1.80 s an update each, one 2-thread run alone 1.49 s,
     so the pair finished (evaluations included) in 39.8 min against 33.0 min for the one run: 1.66x
-    the runs an hour in that one measurement (reports/tuning.md, eighth pass).
+    the runs an hour; a second pair took 47.7 min, 1.38x (reports/tuning.md, eighth pass). Why the
+    thread count is the profile's and not "all the cores when a run is alone": a run's last bits
+    depend on it, so a run must not change it between its start and a resume.
     """
     if not specs:
         return 1
