@@ -81,6 +81,11 @@ def _ordered(df: pd.DataFrame) -> pd.DataFrame:
     return df.sort_values("_k", kind="stable").drop(columns="_k").reset_index(drop=True)
 
 
+def _extra_outcomes(per_seed: pd.DataFrame) -> list[str]:
+    """Outcome columns of :func:`stats.seed_rates` beyond OUTCOMES (written by a newer cgx)."""
+    return [c for c in per_seed.columns if c not in OUTCOMES and c not in GROUP + ["seed", "episodes", "completion_time"]]
+
+
 def _subtitles(ep: pd.DataFrame, sel: Selection) -> dict[str, str]:
     return {t: describe(ep[ep["task"] == t], sel.deterministic) for t in ep["task"].unique()}
 
@@ -98,7 +103,7 @@ def build_fig5(store: Store, sel: Selection) -> Report:
             sel = Selection(**{**sel.__dict__, "tasks": tuple(tasks)})
     ep = store.episodes(sel)
     per_seed = stats.seed_rates(ep)
-    extra = [c for c in per_seed.columns if c not in OUTCOMES and c not in GROUP + ["seed", "episodes", "completion_time"]]
+    extra = _extra_outcomes(per_seed)
     outcomes = list(FIG5_OUTCOMES)
     if per_seed["collision"].sum() > 0:
         outcomes.append("collision")
@@ -127,7 +132,7 @@ def build_table(store: Store, sel: Selection) -> Report:
     ep = store.episodes(sel)
     per_seed = stats.seed_rates(ep)
     failures = [f for f in FIG5_OUTCOMES[1:]] + (["collision"] if per_seed["collision"].sum() > 0 else [])
-    extra = [c for c in per_seed.columns if c not in OUTCOMES and c not in GROUP + ["seed", "episodes", "completion_time"]]
+    extra = _extra_outcomes(per_seed)
     failures += [c for c in extra if per_seed[c].sum() > 0]
     cols = ["success"] + failures + ["completion_time", "episodes"]
     agg = _ordered(stats.over_seeds(per_seed, cols))
@@ -171,7 +176,7 @@ def build_runs(store: Store, sel: Selection) -> Report:
     ep = store.episodes(sel)
     per_seed = stats.seed_rates(ep)
     outcomes = list(FIG5_OUTCOMES) + ["collision"]  # the table's order; every rate, zeros included
-    outcomes += [c for c in per_seed.columns if c not in OUTCOMES and c not in GROUP + ["seed", "episodes", "completion_time"]]
+    outcomes += _extra_outcomes(per_seed)
     keys = GROUP + ["seed"]
     # the runs are those of ``ep`` (one read of the selection: a store being written to cannot
     # swap a seed's run between two reads)
