@@ -231,6 +231,22 @@ ablations:
       profiles.cpu.updates: 1200
       profiles.cpu.std_range: [0.1, 0.2]
       tasks.chair_transport.contact_sharp_std: 0.1
+  chair-sharp-history:
+    # chair-sharp-contact with the actor seeing its last 4 policy frames (profiles.cpu.obs_history).
+    # The actor observes the chair's pose but not its velocity (privileged, critic only), so with
+    # one frame it cannot tell a push that moves the chair from one that stalls on a leg; the
+    # differences of 4 frames carry that. The paper's LSTM has memory; on 2 cores it costs ~60 s an
+    # update (reports/tuning.md, sixth and ninth passes). Compare with run 21 (chair-sharp-contact).
+    method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
+    tasks: [chair_transport]
+    description: "chair-sharp-contact, the actor sees its last 4 observation frames"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.125, 0.375]
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      profiles.cpu.obs_history: 4
+      tasks.chair_transport.contact_sharp_std: 0.1
   chair-sharp-contact-long:
     # chair-sharp-contact trained twice as long (2400 updates, the 60-minute chair budget) with the
     # handover still at updates 150..450: its training success was still rising at update 1200.

@@ -198,6 +198,12 @@ class ProfileConfig:
     reports/tuning.md, sixth pass); annealing it makes the mean action the policy being trained."""
     actor_output_init_gain: float | None = None
     """Scale of the actor's output layer at init, bias zeroed (None: rsl_rl's init)."""
+    obs_history: int | None = None
+    """Policy observation frames the actor sees, newest first (None or 1: the current one). A frame
+    stack is the CPU-cheap memory for an MLP actor: the paper's LSTM (``network: lstm``) costs ~60 s
+    an update on 2 cores. The critic sees the current privileged observation either way. Why: the
+    chair policy stalls on a leg with its mean action and needs its noise to re-hook, and the paper
+    credits its policy's recovery after a missed hook to memory (reports/tuning.md, ninth pass)."""
     terminal_bootstrap_groups: list[str] = field(default_factory=list)
     """Multi-critic heads that bootstrap at every episode end, not only at time-outs. Single-critic
     methods have no per-group head, so for them this does not apply."""
@@ -402,6 +408,9 @@ def _validate(cfg: Config) -> None:
                 raise ConfigError(f, f"profiles.{name}.std_schedule", p.std_schedule, str(err).split(": ", 1)[-1]) from None
             lo = min(spec.get("value", 1.0), spec.get("from", 1.0), spec.get("to", 1.0))
             _check(lo > 0, f, f"profiles.{name}.std_schedule", p.std_schedule, "an action std must stay positive")
+        if p.obs_history is not None:
+            _check(isinstance(p.obs_history, int) and p.obs_history >= 1, f, f"profiles.{name}.obs_history",
+                   p.obs_history, "must be an integer of at least 1 (or null: the current frame only)")
         if p.actor_output_init_gain is not None:
             _check(p.actor_output_init_gain > 0, f, f"profiles.{name}.actor_output_init_gain",
                    p.actor_output_init_gain, "must be positive (or null: rsl_rl's init)")

@@ -51,6 +51,7 @@ def _write(tmp_path, text):
         ("profiles: {cpu: {std_schedule: {kind: linear, from: 0.2, to: 0, start: 0, end: 1}}}\n",
          "profiles.cpu.std_schedule", "positive"),
         ("profiles: {cpu: {std_schedule: {kind: cosine}}}\n", "profiles.cpu.std_schedule", "must be one of"),
+        ("profiles: {cpu: {obs_history: 0}}\n", "profiles.cpu.obs_history", "at least 1"),
     ],
 )
 def test_bad_values_name_file_key_and_value(tmp_path, text, key, fragment):

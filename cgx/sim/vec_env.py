@@ -52,6 +52,7 @@ from cgx.sim.mdp import events, observations, outcomes, rewards_fused, terminati
 from cgx.sim.tasks import GROUP_NAMES, OUTCOMES
 
 DEFAULT_GROUP_WEIGHTS = (0.75, 0.1, 0.15)  # the paper's initial weights (cgx.rl schedules them)
+POLICY_OBS_DIM = 42  # one frame of the policy group (observations.POLICY); the critic group adds 11
 
 
 @dataclass
@@ -112,7 +113,7 @@ class CgxVecEnv(VecEnv):
 
     def __init__(self, spec: TaskSpec, objects: list[ObjectVariant], num_envs: int, seed: int = 0,
                  device: str = "cpu", sim_threads: int = 1, params: R.RobotParams = R.DEFAULT_PARAMS,
-                 episode_length_s: float | None = None):
+                 episode_length_s: float | None = None, obs_history: int = 1):
         if not objects:
             raise ValueError("no objects")
         self.spec, self.params, self.objects = spec, params, objects
@@ -258,6 +259,8 @@ class CgxVecEnv(VecEnv):
         self._rows: dict[str, np.ndarray] = {}
         self.group_weights = torch.tensor(DEFAULT_GROUP_WEIGHTS, dtype=torch.float32)
         self.physics_resets_total = 0
+        self.obs_history = max(1, int(obs_history or 1))
+        self._history: torch.Tensor | None = None  # (N, obs_history, POLICY_OBS_DIM) policy frames, newest first
         self.reset_with(torch.arange(N))
         self._empty_records = {k: v[:0].clone() for k, v in self._episode_records(torch.arange(1)).items()}
 
@@ -429,7 +432,7 @@ class CgxVecEnv(VecEnv):
         if dones_np.any():
             self._reset_with(torch.from_numpy(np.flatnonzero(dones_np)), rows_current=True)
         else:
-            self._obs = self._compute_obs()
+            self._obs = self._observe(None, advance=True)
         rew = groups32 @ self.group_weights
         dones = torch.from_numpy(dones_np.astype(np.int64))
         if self.device != "cpu":  # the physics and the bookkeeping stay on the CPU
@@ -634,7 +637,31 @@ class CgxVecEnv(VecEnv):
         buf[51] = self._np["obj_mass"]
         buf[52] = self._np["obj_friction"]
         out = torch.from_numpy(buf.T.astype(np.float32))
-        return TensorDict({"policy": out[:, :42], "critic": out}, batch_size=[self.num_envs])
+        return TensorDict({"policy": out[:, :POLICY_OBS_DIM], "critic": out}, batch_size=[self.num_envs])
+
+    def _observe(self, reset_ids: np.ndarray | None, advance: bool) -> TensorDict:
+        """This step's observations, with the policy group as a stack of its last ``obs_history`` frames.
+
+        ``advance``: a control step has passed, so every env's frames shift by one (the newest in
+        front); ``reset_ids``: these envs start an episode, so all their frames are the new one (no
+        frames from the episode before). With ``obs_history`` 1 this is :meth:`_compute_obs`.
+        """
+        obs = self._compute_obs()
+        if self.obs_history == 1:
+            return obs
+        cur = obs["policy"]
+        if self._history is None:  # the first reset: every frame is the current one
+            hist = cur[:, None].repeat(1, self.obs_history, 1)
+        elif advance:
+            hist = torch.cat([cur[:, None], self._history[:, :-1]], dim=1)
+        else:
+            hist = self._history.clone()
+        if reset_ids is not None:
+            ids = torch.from_numpy(reset_ids)
+            hist[ids] = cur[ids, None]
+        self._history = hist
+        return TensorDict({"policy": hist.reshape(self.num_envs, -1), "critic": obs["critic"]},
+                          batch_size=[self.num_envs])
 
     def _compute_obs_terms(self) -> TensorDict:
         """Reference: the observation groups term by term (slow; tests compare it to _compute_obs)."""
@@ -824,7 +851,7 @@ class CgxVecEnv(VecEnv):
         r = self._rows
         nb["obj_start"][idn] = r["pos"][:, idn].T
         nb["goal_dist0"][idn] = norm_rows(r["err"][:, idn])
-        self._obs = self._compute_obs()
+        self._obs = self._observe(idn, advance=rows_current)  # rows_current: a reset inside step
         return self._obs
 
     def _write_models(self, ids: np.ndarray, friction: np.ndarray, mass: np.ndarray, base_mass: np.ndarray) -> None:
@@ -932,6 +959,11 @@ class CgxVecEnv(VecEnv):
         # as the last step left them (a reset env's rows there came from the partial derived pass)
         self._yaw_cs_np = tuple(x.copy() for x in d["yaw_cs"])
         self._obs = TensorDict({k: v.clone() for k, v in d["obs"].items()}, batch_size=[self.num_envs])
+        if self._obs["policy"].shape[1] != self.obs_history * POLICY_OBS_DIM:
+            raise ValueError(f"env state for obs_history = {self._obs['policy'].shape[1] // POLICY_OBS_DIM}, "
+                             f"this env has {self.obs_history}")
+        if self.obs_history > 1:
+            self._history = self._obs["policy"].reshape(self.num_envs, self.obs_history, -1).clone()
 
     # ------------------------------------------------------------------ benchmarking
     def raw_rollout_seconds(self, steps: int) -> float:

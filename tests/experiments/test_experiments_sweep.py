@@ -202,6 +202,9 @@ def test_an_unset_added_profile_key_keeps_the_hash_and_a_set_one_changes_it():
                           profile="smoke", grid=[], runs_root="runs")
     assert anneal.identity()["profile_cfg"]["std_schedule"] == spec
     assert anneal.train_cfg["algorithm"]["std_schedule"] == spec and anneal.config_hash != plain.config_hash
+    assert "obs_history" not in plain.identity()["profile_cfg"]
+    (stacked,) = _plan(grid=["profiles.smoke.obs_history=3"])
+    assert stacked.identity()["profile_cfg"]["obs_history"] == 3 and stacked.config_hash != plain.config_hash
 
 
 def test_auto_jobs_fills_the_cores_at_each_runs_profile_threads():

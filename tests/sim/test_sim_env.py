@@ -119,6 +119,42 @@ def test_a_restored_state_continues_the_same_episodes(make, task):
         make(task, num_envs=3, seed=11).load_state_dict(a.state_dict())
 
 
+def test_obs_history_stacks_the_last_frames_and_restarts_them_at_a_reset(make):
+    """obs_history k: the policy group is the last k one-frame observations, newest first; an env
+    that resets (in step, or by reset_with) starts with k copies of its new frame; the critic group,
+    the physics and a restored state are as without the history."""
+    g = torch.Generator().manual_seed(2)
+    acts = [torch.rand(5, 10, generator=g) * 2 - 1 for _ in range(60)]
+    one = make("box_push", num_envs=5, seed=4, episode_length_s=0.3)
+    three = make("box_push", num_envs=5, seed=4, episode_length_s=0.3, obs_history=3)
+    cur = one.get_observations()["policy"]
+    assert three.get_observations()["policy"].shape == (5, 126)
+    want = cur[:, None].repeat(1, 3, 1)  # (env, frame, 42), kept by hand from the one-frame env
+    assert torch.equal(three.get_observations()["policy"], want.reshape(5, -1))
+    resets = 0
+    for t, a in enumerate(acts[:40]):
+        o1, r1, d1, _ = one.step(a)
+        o3, r3, d3, _ = three.step(a)
+        assert torch.equal(o1["critic"], o3["critic"]) and torch.equal(r1, r3) and torch.equal(d1, d3)
+        want = torch.cat([o1["policy"][:, None], want[:, :-1]], dim=1)
+        done = d1.bool()
+        want[done] = o1["policy"][done, None]
+        resets += int(done.sum())
+        assert torch.equal(o3["policy"], want.reshape(5, -1)), t
+        if t == 20:
+            assert not torch.equal(want[:, 0], want[:, 2])  # frames differ mid-episode
+    assert resets >= 10
+    o1, o3 = one.reset_with(torch.tensor([1])), three.reset_with(torch.tensor([1]))
+    want[1] = o1["policy"][1, None]
+    assert torch.equal(o3["policy"], want.reshape(5, -1))  # only env 1's frames restart
+    b = make("box_push", num_envs=5, seed=4, episode_length_s=0.3, obs_history=3)
+    b.load_state_dict(three.state_dict())
+    for a in acts[40:]:
+        assert torch.equal(three.step(a)[0]["policy"], b.step(a)[0]["policy"])
+    with pytest.raises(ValueError, match="obs_history"):
+        make("box_push", num_envs=5, seed=4, obs_history=2).load_state_dict(three.state_dict())
+
+
 def test_forced_nan_resets_that_env_only(make, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # MuJoCo writes its instability warning to ./MUJOCO_LOG.TXT
     a, b = make("box_push", num_envs=4, seed=7), make("box_push", num_envs=4, seed=7)

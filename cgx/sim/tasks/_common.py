@@ -64,12 +64,13 @@ def apply_task_options(spec, tcfg):
 
 def build_env(task: str, spec_fn: Callable, config: Any, num_envs: int, seed: int, device: str = "cpu", *,
               default_sets: list[str], assets_root: Path | str | None = None, episode_length_s: float | None = None,
-              objects: list[str] | None = None, sim_threads: int | None = None, object_variants: list | None = None):
+              objects: list[str] | None = None, sim_threads: int | None = None, object_variants: list | None = None,
+              obs_history: int | None = None):
     """Build a task's env.
 
     kwargs: ``assets_root`` (default ``config.assets.out``), ``episode_length_s`` (override),
-    ``objects`` (restrict to these object names), ``sim_threads`` (default: the active profile's
-    ``sim_threads``), ``object_variants`` (a ready list of ObjectVariant, bypassing the asset library:
+    ``objects`` (restrict to these object names), ``sim_threads`` and ``obs_history`` (default: the
+    active profile's), ``object_variants`` (a ready list of ObjectVariant, bypassing the asset library:
     tests).
     """
     from cgx.sim.vec_env import CgxVecEnv
@@ -80,8 +81,10 @@ def build_env(task: str, spec_fn: Callable, config: Any, num_envs: int, seed: in
         sets = list(tcfg.sets) if tcfg is not None and tcfg.sets else default_sets
         root = Path(assets_root if assets_root is not None else config.assets.out)
         object_variants = load_objects(root, sets, objects)
+    prof = config.profiles.get(config.profile) if config is not None else None
     if sim_threads is None:
-        prof = config.profiles.get(config.profile) if config is not None else None
         sim_threads = prof.sim_threads if prof is not None else 1
+    if obs_history is None:  # the actor's input is part of the run, so eval and playback get it too
+        obs_history = getattr(prof, "obs_history", None) or 1
     return CgxVecEnv(spec, object_variants, num_envs, seed=seed, device=device, sim_threads=sim_threads,
-                     episode_length_s=episode_length_s)
+                     episode_length_s=episode_length_s, obs_history=obs_history)
