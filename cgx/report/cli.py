@@ -316,7 +316,7 @@ def play_cmd(
         if export is not None:
             from cgx.report.export import export_policy, roundtrip_error
 
-            paths = export_policy(policy, export)
+            paths = export_policy(policy, export, obs_history=getattr(env, "obs_history", 1))
             obs = playback.sample_observations(env, policy, 50)
             err = roundtrip_error(policy, paths, obs)
             worst = max(err.values())

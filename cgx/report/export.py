@@ -33,9 +33,10 @@ def flat_obs(policy: Any, obs: Any):
     return torch.cat([obs[g] for g in policy.obs_groups], dim=-1).float()
 
 
-def export_policy(policy: Any, out_dir: str | Path, name: str = "policy") -> dict[str, Path]:
+def export_policy(policy: Any, out_dir: str | Path, name: str = "policy", obs_history: int = 1) -> dict[str, Path]:
     """Write ``<name>.pt`` (TorchScript), ``<name>.onnx`` (one file, opset 18) and ``<name>.json``
-    (inputs, outputs, sizes). Returns the paths by kind."""
+    (inputs, outputs, sizes; ``obs_history``: the frames the input stacks, so a deployment can
+    build it). Returns the paths by kind."""
     import torch
 
     out = Path(out_dir)
@@ -67,7 +68,11 @@ def export_policy(policy: Any, out_dir: str | Path, name: str = "policy") -> dic
         "onnx_inputs": list(onnx_model.input_names),
         "onnx_outputs": list(onnx_model.output_names),
         "output": "mean action (the deterministic policy), before the env's clipping to [-1, 1]",
+        "obs_history": int(obs_history),
     }
+    if obs_history > 1:
+        meta["obs_layout"] = (f"the last {obs_history} policy frames of {int(policy.obs_dim) // obs_history} values, "
+                              "newest first; at an episode start every frame is the first observation")
     if meta["recurrent"]:
         meta.update(rnn_type=onnx_model.rnn_type, rnn_hidden=int(onnx_model.hidden_size),
                     rnn_layers=int(onnx_model.num_layers))

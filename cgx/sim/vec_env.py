@@ -941,6 +941,9 @@ class CgxVecEnv(VecEnv):
         for key, mine in (("task", self.spec.name), ("num_envs", self.num_envs), ("nstate", self.nstate)):
             if d.get(key) != mine:
                 raise ValueError(f"env state for {key} = {d.get(key)!r}, this env has {mine!r}")
+        frames = d["obs"]["policy"].shape[1] // POLICY_OBS_DIM  # checked before anything is written
+        if frames != self.obs_history:
+            raise ValueError(f"env state for obs_history = {frames}, this env has {self.obs_history}")
         nb = self._np
         self.state[:] = d["state"]
         self.episode_length_buf.numpy()[:] = d["episode_length"]
@@ -959,9 +962,6 @@ class CgxVecEnv(VecEnv):
         # as the last step left them (a reset env's rows there came from the partial derived pass)
         self._yaw_cs_np = tuple(x.copy() for x in d["yaw_cs"])
         self._obs = TensorDict({k: v.clone() for k, v in d["obs"].items()}, batch_size=[self.num_envs])
-        if self._obs["policy"].shape[1] != self.obs_history * POLICY_OBS_DIM:
-            raise ValueError(f"env state for obs_history = {self._obs['policy'].shape[1] // POLICY_OBS_DIM}, "
-                             f"this env has {self.obs_history}")
         if self.obs_history > 1:
             self._history = self._obs["policy"].reshape(self.num_envs, self.obs_history, -1).clone()
 

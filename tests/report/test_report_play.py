@@ -59,6 +59,7 @@ def test_export_round_trip(tmp_path, network):
     assert not list(tmp_path.glob("*.data"))  # ONNX weights inside the one file
     meta = json.loads(paths["meta"].read_text())
     assert meta["recurrent"] == (network == "lstm") and meta["obs_groups"] == ["policy"]
+    assert meta["obs_history"] == 1 and "obs_layout" not in meta
     err = roundtrip_error(policy, paths, seq)
     assert err["torchscript"] < 1e-5 and err["onnx"] < 1e-5
     # the check can fail: a different policy's export does not match
