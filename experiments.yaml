@@ -237,6 +237,7 @@ ablations:
     # one frame it cannot tell a push that moves the chair from one that stalls on a leg; the
     # differences of 4 frames carry that. The paper's LSTM has memory; on 2 cores it costs ~60 s an
     # update (reports/tuning.md, sixth and ninth passes). Compare with run 21 (chair-sharp-contact).
+    # Result, MC+WS seed 0 (run 42): 2.0 % (missed contact 59 %) against run 21's 7.5 %.
     method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
     tasks: [chair_transport]
     description: "chair-sharp-contact, the actor sees its last 4 observation frames"

@@ -203,7 +203,8 @@ class ProfileConfig:
     stack is the CPU-cheap memory for an MLP actor: the paper's LSTM (``network: lstm``) costs ~60 s
     an update on 2 cores. The critic sees the current privileged observation either way. Why: the
     chair policy stalls on a leg with its mean action and needs its noise to re-hook, and the paper
-    credits its policy's recovery after a missed hook to memory (reports/tuning.md, ninth pass)."""
+    credits its policy's recovery after a missed hook to memory. Tried once (4 frames, chairs, run
+    42): 2.0 % against 7.5 % with one frame, so the cpu profile keeps one (reports/tuning.md, ninth pass)."""
     terminal_bootstrap_groups: list[str] = field(default_factory=list)
     """Multi-critic heads that bootstrap at every episode end, not only at time-outs. Single-critic
     methods have no per-group head, so for them this does not apply."""
