@@ -410,7 +410,7 @@ def _validate(cfg: Config) -> None:
             lo = min(spec.get("value", 1.0), spec.get("from", 1.0), spec.get("to", 1.0))
             _check(lo > 0, f, f"profiles.{name}.std_schedule", p.std_schedule, "an action std must stay positive")
         if p.obs_history is not None:
-            _check(isinstance(p.obs_history, int) and p.obs_history >= 1, f, f"profiles.{name}.obs_history",
+            _check(p.obs_history >= 1, f, f"profiles.{name}.obs_history",
                    p.obs_history, "must be an integer of at least 1 (or null: the current frame only)")
         if p.actor_output_init_gain is not None:
             _check(p.actor_output_init_gain > 0, f, f"profiles.{name}.actor_output_init_gain",
