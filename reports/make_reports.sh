@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Regenerate this folder's figures, tables and export from the store (results.sqlite).
+# Usage, from the repository root:  bash reports/make_reports.sh [OUT]   (OUT defaults to reports)
+# `cgx report all` is not used: curves.* and schedule.* are session 6's (reports/README, Files).
+set -euo pipefail
+out="${1:-reports}"
+capped=(--variant exploration-led-capped --task box_push)
+cgx report fig5 --out "$out"
+cgx report table --out "$out"
+cgx report stats --out "$out"
+cgx report runs --out "$out"
+cgx report fig5 "${capped[@]}" --out "$out/capped"
+cgx report stats "${capped[@]}" --out "$out/capped"
+cgx report runs "${capped[@]}" --out "$out/capped"
+cgx report fig5 "${capped[@]}" --stochastic --out "$out/capped-sampled"
+cgx report table "${capped[@]}" --stochastic --out "$out/capped-sampled"
+cgx db export --csv "$out/export" --for-reports
