@@ -14,7 +14,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-_NAME = re.compile(r"^model_(\d+)\.pt$")
+CHECKPOINT_NAME = re.compile(r"^model_(\d+)\.pt$")
 
 
 def checkpoint_dir(run_dir: str | Path) -> Path:
@@ -30,7 +30,7 @@ def list_checkpoints(run_dir: str | Path) -> dict[int, Path]:
     d = checkpoint_dir(run_dir)
     if not d.is_dir():
         return {}
-    found = {int(m.group(1)): p for p in d.iterdir() if (m := _NAME.match(p.name))}
+    found = {int(m.group(1)): p for p in d.iterdir() if (m := CHECKPOINT_NAME.match(p.name))}
     return dict(sorted(found.items()))
 
 

@@ -464,17 +464,31 @@ def register(app: typer.Typer) -> None:
         for_reports: bool = typer.Option(False, "--for-reports", help="metrics.csv with only the rows the reports "
                                          "read (curve metrics at the plotted updates, the weights): ~11 % of the "
                                          "table, small enough to commit; `cgx db import` of it gives the same curves."),
+        carry: bool = typer.Option(False, "--carry", help="Also DIR/checkpoints/<id>/: the newest checkpoint of "
+                                   "every unfinished run, with all its metrics rows, so that `cgx db import` on "
+                                   "another machine lets `cgx run` resume it there (2 MB a run at the cpu profile)."),
     ) -> None:
-        """Export the store's tables as CSV."""
+        """Export the store's tables as CSV (and with --carry the unfinished runs' checkpoints)."""
 
         @user_errors
         def _do():
+            from cgx.experiments import carry as carry_mod
+
             thin = None
             if for_reports:
                 from cgx.report.reports import thin_for_reports as thin
             with _existing_store(ctx, db) as store:
-                for p in store.export_csv(csv, table, metrics_filter=thin):
+                keep_all = {int(r["id"]) for r in carry_mod.unfinished_runs(store)} if carry else set()
+                flt = thin
+                if thin is not None and keep_all:
+                    def flt(df):  # a carried run's curve is thinned when it is exported finished
+                        whole = df["run_id"].isin(keep_all)
+                        return df[whole | df.index.isin(thin(df[~whole]).index)]
+                for p in store.export_csv(csv, table, metrics_filter=flt):
                     console.print(str(p), highlight=False, soft_wrap=True)
+                if carry:
+                    for p in carry_mod.export_checkpoints(store, csv):
+                        console.print(str(p), highlight=False, soft_wrap=True)
 
         _do()
 
@@ -488,28 +502,37 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Load an export back into a store: rebuild results.sqlite from committed CSVs.
 
-        Ids are kept, so reports and notes that name run ids stay true, and `cgx run` skips the imported finished runs (same config hash and seed). Nothing is written if a run clashes with one already in the store. Checkpoints are not in an export: an imported run can be reported, not re-evaluated.
+        Ids are kept, so reports and notes that name run ids stay true, and `cgx run` skips the imported finished runs (same config hash and seed). Nothing is written if a run clashes with one already in the store. An export made with --carry also holds the unfinished runs' newest checkpoints: each goes into the run folder `cgx run` plans for it under paths.runs, so `cgx run` resumes it. Finished runs carry no checkpoint: they can be reported, not re-evaluated.
         """
 
         @user_errors
         def _do():
             from cgx.errors import CgxError
+            from cgx.experiments import carry as carry_mod
             from cgx.experiments.store import Store
 
-            db_path = db
-            if db_path is None:
-                raw, source = _base_raw(ctx)
-                _, db_path = _paths(raw, source, None, None)
+            raw, source = _base_raw(ctx)
+            runs_root, default_db = _paths(raw, source, None, None)
+            db_path = db or default_db
+            if not (Path(csv) / "runs.csv").is_file():
+                raise CgxError(f"{Path(csv) / 'runs.csv'}: no such file (give the folder `cgx db export --csv` wrote)")
+            plan = carry_mod.plan_import(csv, runs_root)  # checked before the store is touched
             created = not Path(db_path).exists()
             try:
                 with Store(db_path) as store:
                     counts = store.import_csv(csv)
+                    carry_mod.restore_checkpoints(plan, store)
             except CgxError:
                 if created:  # leave no empty store behind a failed import
                     for suffix in ("", "-wal", "-shm"):
                         Path(f"{db_path}{suffix}").unlink(missing_ok=True)
                 raise
+            if plan:
+                counts["checkpoints"] = len(plan)
             console.print(", ".join(f"{n} {t}" for t, n in counts.items()) + f" -> {db_path}", highlight=False)
+            for c in plan:
+                console.print(f"run {c.run_id}: {c.source.name} -> {c.run_dir} (`cgx run` resumes it)",
+                              highlight=False, soft_wrap=True)
 
         _do()
 

@@ -328,7 +328,8 @@ class _Recorder:
         saved = self.runner.alg.save()
         saved["iter"] = update - 1
         saved["infos"] = {"updates": update, "config_hash": self.spec.config_hash, "rng": _rng_state(),
-                          "run": self.spec.key}
+                          "run": self.spec.key,
+                          "train_seconds": self.prev_seconds + time.perf_counter() - self.t0}
         saved["loop"] = self.loop_state()
         ck.atomic_torch_save(saved, ck.checkpoint_path(self.spec.run_dir, update))
         self.last_saved = update
@@ -372,7 +373,11 @@ def _train(spec: RunSpec, db_path: str | Path, *, env_factory: Callable | None =
             if loaded.get("infos", {}).get("config_hash") not in (None, spec.config_hash):
                 raise CgxError(f"{run_dir}: checkpoint model_{start}.pt belongs to another config")
         row = store.get_run(spec.run_id) or {}
-        prev_seconds = float(row.get("train_seconds") or 0.0) if start > 0 else 0.0
+        # training time up to the checkpoint: the row's counts the updates done after it too, which
+        # the resume re-does (checkpoints from before train_seconds was saved: the row's)
+        prev_seconds = 0.0
+        if start > 0:
+            prev_seconds = float(loaded.get("infos", {}).get("train_seconds") or row.get("train_seconds") or 0.0)
         samples_per_update = prof.num_envs * prof.num_steps_per_env
         resumed = start if start < spec.total_updates else 0  # a finished run being evaluated is no resume
         versions = run_setup(spec)

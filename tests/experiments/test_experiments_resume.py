@@ -269,3 +269,89 @@ def test_a_dead_pool_worker_marks_its_runs_failed_instead_of_stopping_the_sweep(
     # the other run either finished before the pool broke or is failed the same way: never lost
     assert rows[0]["status"] in ("finished", "failed") and by_seed["0"]["status"] == rows[0]["status"]
 
+
+
+def test_an_interrupted_run_carried_in_an_export_resumes_on_another_machine(tmp_path, monkeypatch):
+    """`cgx db export --carry` takes an unfinished run's newest checkpoint (and all its metrics, even
+    with --for-reports); `cgx db import` in a fresh folder puts it where `cgx run` looks, and the
+    resumed run ends with the weights and metrics of a run that went straight through. A second
+    import onto a folder that holds checkpoints is refused before the store is written."""
+    import pandas as pd
+    import torch
+    from typer.testing import CliRunner
+
+    from cgx.cli import app
+    from cgx.config import read_yaml
+    from cgx.experiments import checkpoints as ck
+    from cgx.experiments.sweep import plan_runs
+    from cgx.experiments.train import store_config, train
+
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    cfg = write_config(tmp_path, updates=6, save_interval=3, num_envs=16)
+
+    def cgx(where: Path, *args: str):
+        where.mkdir(exist_ok=True)
+        monkeypatch.chdir(where)
+        result = CliRunner().invoke(app, ["-c", str(cfg), *args])
+        return result
+
+    def trained(root: Path, crash_at: int | None):
+        (spec,) = plan_runs(read_yaml(cfg), str(cfg), tasks=["toy_push"], methods=["mc+ws"], ablations=None,
+                            seeds=[0], profile="smoke", grid=[], runs_root=str(root / "runs"))
+        with Store(root / "results.sqlite") as s:
+            spec.run_id, _ = s.register_run(task=spec.task, method=spec.method, variant=spec.variant, seed=0,
+                                            profile=spec.profile, config=store_config(spec),
+                                            config_hash=spec.config_hash, total_updates=6, run_dir=spec.run_dir)
+
+        def crash(info):
+            if info["update"] == crash_at:
+                raise RuntimeError("simulated crash")
+
+        if crash_at is None:
+            train(spec, root / "results.sqlite")
+        else:
+            with pytest.raises(RuntimeError, match="simulated crash"):
+                train(spec, root / "results.sqlite", on_update=crash)
+        return spec
+
+    def metrics(db: Path):
+        with Store(db) as s:
+            m = s.metrics_df().drop(columns=["run_id"])
+        m = m[~m["name"].isin(["samples_per_s", "loss/learning_time", "loss/collection_time"])]
+        return m.sort_values(["update", "name"]).reset_index(drop=True)
+
+    straight = trained(tmp_path / "straight", None)
+    trained(tmp_path / "a", crash_at=5)  # checkpoint 3, metrics to update 4
+    out = cgx(tmp_path / "a", "db", "export", "--csv", str(tmp_path / "carry"), "--for-reports", "--carry")
+    assert out.exit_code == 0, out.output
+    assert [p.name for p in (tmp_path / "carry/checkpoints/1").iterdir()] == ["model_3.pt"]
+    # the checkpoint holds the training time to update 3, less than the row's (to update 4)
+    at_3 = torch.load(tmp_path / "carry/checkpoints/1/model_3.pt", weights_only=False)["infos"]["train_seconds"]
+    with Store(tmp_path / "a/results.sqlite") as s:
+        assert 0 < at_3 < s.get_run(1)["train_seconds"]
+
+    out = cgx(tmp_path / "b", "db", "import", "--csv", str(tmp_path / "carry"))
+    assert out.exit_code == 0, out.output
+    assert "1 checkpoints" in out.output and "resumes it" in out.output
+    out = cgx(tmp_path / "b", "run", "--task", "toy_push", "--method", "mc+ws", "--seed-list", "0",
+              "--profile", "smoke", "--no-eval", "--jobs", "1")
+    assert out.exit_code == 0, out.output
+    with Store(tmp_path / "b/results.sqlite") as s:
+        (row,) = s.select_runs()
+    assert row["status"] == "finished" and row["resumed_from"] == 3
+    assert row["run_dir"] == str((tmp_path / "b/runs/toy_push/mc+ws/seed0").resolve())
+    final = lambda run_dir: torch.load(ck.checkpoint_path(run_dir, 6), weights_only=False)["actor_state_dict"]  # noqa: E731
+    w_straight, w_carried = final(straight.run_dir), final(row["run_dir"])
+    assert all(torch.equal(w_straight[k], w_carried[k]) for k in w_straight)
+    pd.testing.assert_frame_equal(metrics(tmp_path / "straight/results.sqlite"), metrics(tmp_path / "b/results.sqlite"))
+
+    # the run is finished now: exporting again drops its carried checkpoint
+    out = cgx(tmp_path / "b", "db", "export", "--csv", str(tmp_path / "carry"), "--carry")
+    assert out.exit_code == 0 and not (tmp_path / "carry/checkpoints/1").exists()
+
+    # a folder that already holds the run's checkpoints is not overwritten, and no store is left
+    out = cgx(tmp_path / "a", "db", "export", "--csv", str(tmp_path / "carry2"), "--carry")
+    assert out.exit_code == 0, out.output
+    out = cgx(tmp_path / "b", "db", "import", "--csv", str(tmp_path / "carry2"), "--db", "other.sqlite")
+    assert out.exit_code != 0 and "already holds checkpoints" in out.output
+    assert not (tmp_path / "b/other.sqlite").exists()
