@@ -8,7 +8,7 @@ must be able to stop on one machine and go on on the next. ``cgx db export --car
 finished (it holds the weights, the optimiser, the RNG states and the episodes in progress: a
 resumed run gives the numbers an uninterrupted one gives), and exports all of those runs' metrics
 rows. ``cgx db import`` puts each file into the run folder that ``cgx run`` plans for that run under
-this machine's ``paths.runs``. Only the newest checkpoint travels (2 MB for the ``cpu`` profile's
+this machine's ``paths.runs`` (or ``--runs-dir``). Only the newest checkpoint travels (2 MB for the ``cpu`` profile's
 networks); a carried run cannot be re-evaluated at older checkpoints.
 """
 
@@ -33,18 +33,35 @@ def unfinished_runs(store) -> list[dict]:
     return [r for r in store.select_runs() if r["status"] != "finished"]
 
 
-def export_checkpoints(store, out_dir: str | Path) -> list[Path]:
-    """Copy the newest checkpoint of each unfinished run into ``<out_dir>/checkpoints/<id>/``.
+def pick_checkpoints(store) -> tuple[dict[int, Path], list[int]]:
+    """({run id: newest checkpoint that loads} of the unfinished runs, [ids of those still training]).
 
-    The folder ends up holding exactly the current set: carried files of runs that have since
-    finished, and older checkpoints of runs still carried, are removed. Runs without a checkpoint
-    (registered, never saved) are skipped: they start from update 0 anyway. Each copy is atomic."""
-    root = Path(out_dir) / CARRY_DIR
-    wanted: dict[int, Path] = {}
+    Pick them before the metrics are exported: a run that trains on meanwhile then has metrics at
+    least up to its carried checkpoint (the resume drops the rows past it), never a gap. Runs
+    without a checkpoint (registered, never saved) or without a run folder are skipped: they start
+    from update 0 anyway."""
+    from cgx.experiments.train import is_locked
+
+    wanted, live = {}, []
     for row in unfinished_runs(store):
-        cks = ck.list_checkpoints(row["run_dir"] or "")
-        if cks:
-            wanted[int(row["id"])] = cks[max(cks)]
+        if not row["run_dir"]:
+            continue
+        latest = ck.load_latest(row["run_dir"])
+        if latest is None:
+            continue
+        wanted[int(row["id"])] = ck.checkpoint_path(row["run_dir"], latest[0])
+        if is_locked(row["run_dir"]):
+            live.append(int(row["id"]))
+    return wanted, live
+
+
+def copy_checkpoints(wanted: dict[int, Path], out_dir: str | Path, unfinished: set[int]) -> list[Path]:
+    """Copy each picked checkpoint to ``<out_dir>/checkpoints/<id>/`` (atomically) and tidy the folder.
+
+    Removed: the carried files of runs that are no longer unfinished, and older checkpoints of runs
+    carried now. Kept: the carried file of an unfinished run that has no checkpoint here (say, its
+    run folder is elsewhere), as it may be the only copy."""
+    root = Path(out_dir) / CARRY_DIR
     written = []
     for run_id, src in wanted.items():
         dst = root / str(run_id) / src.name
@@ -57,11 +74,14 @@ def export_checkpoints(store, out_dir: str | Path) -> list[Path]:
         for d in root.iterdir():
             if not (d.is_dir() and _RUN_DIR.match(d.name)):
                 continue
-            keep = wanted.get(int(d.name))
+            run_id = int(d.name)
+            if run_id in unfinished and run_id not in wanted:
+                continue
+            keep = wanted.get(run_id)
             for f in d.iterdir():
-                if keep is None or f.name != keep.name:
+                if f.is_file() and (keep is None or f.name != keep.name):
                     f.unlink()
-            if keep is None:
+            if keep is None and not any(d.iterdir()):
                 d.rmdir()
     return written
 
@@ -113,13 +133,15 @@ def plan_import(in_dir: str | Path, runs_root: str | Path) -> list[Carried]:
     return plan
 
 
-def restore_checkpoints(plan: list[Carried], store) -> None:
-    """Copy each planned checkpoint into its run folder and point the run's ``run_dir`` at it."""
+def restore_checkpoints(plan: list[Carried], store, copied: list[Path]) -> None:
+    """Copy each planned checkpoint into its run folder and point the run's ``run_dir`` at it.
+    Appends every file it writes to ``copied`` first, so a caller can remove them if the import
+    fails (the caller holds the store's transaction)."""
     for c in plan:
         dst = ck.checkpoint_path(c.run_dir, int(ck.CHECKPOINT_NAME.match(c.source.name).group(1)))
         dst.parent.mkdir(parents=True, exist_ok=True)
         tmp = dst.with_name(f".{dst.name}.{os.getpid()}.tmp")
+        copied += [tmp, dst]
         shutil.copyfile(c.source, tmp)
         os.replace(tmp, dst)
-        with store.write():
-            store.db["runs"].update(c.run_id, {"run_dir": str(c.run_dir)})
+        store.db["runs"].update(c.run_id, {"run_dir": str(c.run_dir)})

@@ -478,17 +478,22 @@ def register(app: typer.Typer) -> None:
             if for_reports:
                 from cgx.report.reports import thin_for_reports as thin
             with _existing_store(ctx, db) as store:
-                keep_all = {int(r["id"]) for r in carry_mod.unfinished_runs(store)} if carry else set()
+                unfinished = {int(r["id"]) for r in carry_mod.unfinished_runs(store)} if carry else set()
+                wanted, live = carry_mod.pick_checkpoints(store) if carry else ({}, [])
                 flt = thin
-                if thin is not None and keep_all:
+                if thin is not None and unfinished:
                     def flt(df):  # a carried run's curve is thinned when it is exported finished
-                        whole = df["run_id"].isin(keep_all)
+                        whole = df["run_id"].isin(unfinished)
                         return df[whole | df.index.isin(thin(df[~whole]).index)]
                 for p in store.export_csv(csv, table, metrics_filter=flt):
                     console.print(str(p), highlight=False, soft_wrap=True)
                 if carry:
-                    for p in carry_mod.export_checkpoints(store, csv):
+                    for p in carry_mod.copy_checkpoints(wanted, csv, unfinished):
                         console.print(str(p), highlight=False, soft_wrap=True)
+                for run_id in live:
+                    console.print(f"warning: run {run_id} is still training here; its carried checkpoint is "
+                                  f"{wanted[run_id].name} (stop it before resuming it elsewhere)",
+                                  style="yellow", highlight=False, soft_wrap=True)
 
         _do()
 
@@ -499,6 +504,9 @@ def register(app: typer.Typer) -> None:
                                                      "metrics.csv and episodes.csv read when there)."),
         db: Optional[Path] = typer.Option(None, "--db", help="Results store to add the rows to (default: paths.db; "
                                                            "created if missing)."),
+        runs_dir: Optional[Path] = typer.Option(None, "--runs-dir", help="Root of the run folders that carried "
+                                                "checkpoints go into (default: paths.runs; give what `cgx run "
+                                                "--runs-dir` will get)."),
     ) -> None:
         """Load an export back into a store: rebuild results.sqlite from committed CSVs.
 
@@ -512,18 +520,20 @@ def register(app: typer.Typer) -> None:
             from cgx.experiments.store import Store
 
             raw, source = _base_raw(ctx)
-            runs_root, default_db = _paths(raw, source, None, None)
-            db_path = db or default_db
+            runs_root, db_path = _paths(raw, source, runs_dir, db)
             if not (Path(csv) / "runs.csv").is_file():
                 raise CgxError(f"{Path(csv) / 'runs.csv'}: no such file (give the folder `cgx db export --csv` wrote)")
             plan = carry_mod.plan_import(csv, runs_root)  # checked before the store is touched
             created = not Path(db_path).exists()
+            copied: list[Path] = []
             try:
-                with Store(db_path) as store:
+                with Store(db_path) as store, store.write():  # rows and run_dir updates: one transaction
                     counts = store.import_csv(csv)
-                    carry_mod.restore_checkpoints(plan, store)
-            except CgxError:
-                if created:  # leave no empty store behind a failed import
+                    carry_mod.restore_checkpoints(plan, store, copied)
+            except BaseException:  # all or nothing: no rows, no copied checkpoints, no empty store
+                for p in copied:
+                    p.unlink(missing_ok=True)
+                if created:
                     for suffix in ("", "-wal", "-shm"):
                         Path(f"{db_path}{suffix}").unlink(missing_ok=True)
                 raise

@@ -321,7 +321,7 @@ def test_an_interrupted_run_carried_in_an_export_resumes_on_another_machine(tmp_
         return m.sort_values(["update", "name"]).reset_index(drop=True)
 
     straight = trained(tmp_path / "straight", None)
-    trained(tmp_path / "a", crash_at=5)  # checkpoint 3, metrics to update 4
+    trained(tmp_path / "a", crash_at=5)  # checkpoint 3, metrics to update 5
     out = cgx(tmp_path / "a", "db", "export", "--csv", str(tmp_path / "carry"), "--for-reports", "--carry")
     assert out.exit_code == 0, out.output
     assert [p.name for p in (tmp_path / "carry/checkpoints/1").iterdir()] == ["model_3.pt"]
@@ -329,6 +329,20 @@ def test_an_interrupted_run_carried_in_an_export_resumes_on_another_machine(tmp_
     at_3 = torch.load(tmp_path / "carry/checkpoints/1/model_3.pt", weights_only=False)["infos"]["train_seconds"]
     with Store(tmp_path / "a/results.sqlite") as s:
         assert 0 < at_3 < s.get_run(1)["train_seconds"]
+
+    # a copy that fails part-way leaves no store, no rows and no checkpoint behind
+    import cgx.experiments.carry as carry
+
+    def full_disk(src, dst):
+        Path(dst).write_bytes(b"partial")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(carry.shutil, "copyfile", full_disk)
+    out = cgx(tmp_path / "b", "db", "import", "--csv", str(tmp_path / "carry"))
+    assert out.exit_code != 0 and isinstance(out.exception, OSError)
+    assert not (tmp_path / "b/results.sqlite").exists() and not list((tmp_path / "b").rglob("*model_*"))
+    monkeypatch.undo()
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
 
     out = cgx(tmp_path / "b", "db", "import", "--csv", str(tmp_path / "carry"))
     assert out.exit_code == 0, out.output
@@ -338,7 +352,7 @@ def test_an_interrupted_run_carried_in_an_export_resumes_on_another_machine(tmp_
     assert out.exit_code == 0, out.output
     with Store(tmp_path / "b/results.sqlite") as s:
         (row,) = s.select_runs()
-    assert row["status"] == "finished" and row["resumed_from"] == 3
+    assert row["status"] == "finished" and row["resumed_from"] == 3 and row["train_seconds"] > at_3
     assert row["run_dir"] == str((tmp_path / "b/runs/toy_push/mc+ws/seed0").resolve())
     final = lambda run_dir: torch.load(ck.checkpoint_path(run_dir, 6), weights_only=False)["actor_state_dict"]  # noqa: E731
     w_straight, w_carried = final(straight.run_dir), final(row["run_dir"])
