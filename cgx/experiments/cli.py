@@ -85,11 +85,15 @@ def _ensure_assets(specs) -> None:
 
 @user_errors
 def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor, runs_dir, db, force, no_eval,
-         grid, dry_run, slurm_partition, slurm_time_min, slurm_cpus, as_json):
+         grid, dry_run, slurm_partition, slurm_time_min, slurm_cpus, as_json, time_limit=None):
+    import time
+
     from cgx.errors import CgxError
     from cgx.experiments.executors import EXECUTORS, execute
     from cgx.experiments.identity import git_info
-    from cgx.experiments.sweep import parse_seeds, plan_runs
+    from cgx.experiments.sweep import parse_duration, parse_seeds, plan_runs
+
+    deadline = time.time() + parse_duration(time_limit) if time_limit is not None else None
 
     if executor not in EXECUTORS:
         raise CgxError(f"--executor {executor!r}: must be one of {', '.join(EXECUTORS)}")
@@ -166,11 +170,15 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
         slurm = {"partition": slurm_partition, "timeout_min": slurm_time_min, "cpus_per_task": slurm_cpus}
         with SweepProgress(db_path, info) as prog:
             results = execute(todo, db_path, executor=executor, jobs=jobs, no_eval=no_eval,
-                              folder=runs_root / ".submitit", slurm=slurm, poll=prog.poll)
-    failed = [r for r in results if r["status"] not in ("finished", "busy")]
+                              folder=runs_root / ".submitit", slurm=slurm, poll=prog.poll, deadline=deadline)
+    later = [r for r in results if r["status"] in ("stopped", "not started")]  # --time-limit: the next run's
+    failed = [r for r in results if r["status"] not in ("finished", "busy", "stopped", "not started")]
     busy = [r for r in results if r["status"] == "busy"]  # being trained by another process right now
-    summary = {"db": str(db_path), "runs": len(specs), "trained": len(results) - len(failed) - len(busy),
+    summary = {"db": str(db_path), "runs": len(specs),
+               "trained": len(results) - len(failed) - len(busy) - len(later),
                "skipped": len(skipped), "busy": len(busy), "failed": len(failed),
+               "stopped": sum(r["status"] == "stopped" for r in later),
+               "not_started": sum(r["status"] == "not started" for r in later),
                "results": [{k: v for k, v in r.items() if k != "eval"} | (
                    {"eval_success_rate": r["eval"]["success_rate"]} if "eval" in r else {}) for r in results]}
     if as_json:
@@ -180,6 +188,9 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
                       f"-> {db_path}", highlight=False, soft_wrap=True)
         for r in busy:
             console.print(f"{r['key']}: running in another process, left to it", highlight=False, soft_wrap=True)
+        if later:
+            console.print(f"time limit: {summary['stopped']} stopped at a checkpoint, {summary['not_started']} not "
+                          "started; the same `cgx run` resumes them", style="yellow", highlight=False, soft_wrap=True)
         for r in failed:
             console.print(f"[red]{r['key']}[/]: {r['status']}: {escape(str(r['error']))}", highlight=False, soft_wrap=True)
     if failed:
@@ -400,6 +411,11 @@ def register(app: typer.Typer) -> None:
         slurm_partition: Optional[str] = typer.Option(None, "--slurm-partition", help="Slurm partition (--executor slurm)."),
         slurm_time_min: int = typer.Option(24 * 60, "--slurm-time-min", help="Slurm time limit per run, minutes."),
         slurm_cpus: int = typer.Option(2, "--slurm-cpus", help="CPUs per Slurm task."),
+        time_limit: Optional[str] = typer.Option(None, "--time-limit", help="Wall clock for the sweep (90m, 2h, 1h30m; "
+                                                 "a bare number is minutes): a run training past it saves a "
+                                                 "checkpoint after its update and stops, runs not started stay so "
+                                                 "(evaluations under way finish); the same `cgx run` resumes. "
+                                                 "Exit code 0."),
         as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
     ) -> None:
         """Train (and evaluate) every (task, method/ablation, variant, seed); resumable, into the store.
@@ -409,7 +425,7 @@ def register(app: typer.Typer) -> None:
         Here --set KEY=a,b,c makes variants (one run per value, a grid over several keys); the global `cgx --set KEY=VALUE run ...` changes the base config instead.
         """
         _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor, runs_dir, db, force, no_eval,
-             grid, dry_run, slurm_partition, slurm_time_min, slurm_cpus, as_json)
+             grid, dry_run, slurm_partition, slurm_time_min, slurm_cpus, as_json, time_limit)
 
     @app.command("eval")
     def eval_(

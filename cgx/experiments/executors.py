@@ -70,24 +70,30 @@ def _set_thread_env(threads: int) -> None:
         os.environ[var] = str(threads)
 
 
-def run_one(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: dict | None = None) -> dict:
+def run_one(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: dict | None = None,
+            deadline: float | None = None) -> dict:
     """Train (resuming) and evaluate one run; mark it finished or failed in the store.
 
     Never raises for a run's own failure (the error is stored and returned), so one bad run does
-    not stop a sweep. Returns {"key", "run_id", "status", "error", ...}.
+    not stop a sweep. Returns {"key", "run_id", "status", "error", ...}. ``deadline``
+    (``time.time()`` seconds, ``cgx run --time-limit``): a run not started by then is left as it is
+    (status "not started"), and one training past it checkpoints and stops (status "stopped"; the
+    store row stays running, shown as interrupted, to resume); an evaluation already begun finishes.
     """
     from cgx.errors import CgxError
     from cgx.experiments.store import Store
-    from cgx.experiments.train import RunBusy, run_lock, train
+    from cgx.experiments.train import RunBusy, TimeLimitReached, run_lock, train
 
     spec = RunSpec.from_json(spec_json)
     prof = spec.raw.get("profiles", {}).get(spec.profile, {})
     if "torch_threads" in prof:
         _set_thread_env(int(prof["torch_threads"]))
     out: dict[str, Any] = {"key": spec.key, "run_id": spec.run_id, "status": "failed", "error": None}
+    if deadline is not None and time.time() >= deadline:
+        return out | {"status": "not started", "error": "the time limit passed before it started"}
     try:
         with run_lock(spec.run_dir):  # training, evaluation and the final status: one process at a time
-            result = train(spec, db_path, lock=False)
+            result = train(spec, db_path, lock=False, deadline=deadline)
             out.update(result)
             if not no_eval:
                 from cgx.experiments.evaluate import evaluate_run
@@ -104,6 +110,10 @@ def run_one(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: d
         out["status"] = "finished"
     except RunBusy as err:
         out.update(status="busy", error=str(err))
+    except TimeLimitReached as err:
+        with Store(db_path) as store, store.write():
+            store.db["runs"].update(spec.run_id, {"error": str(err)})  # status stays running: interrupted
+        out.update(status="stopped", error=str(err))
     except KeyboardInterrupt:
         _mark_failed(db_path, spec.run_id, "interrupted (KeyboardInterrupt); re-run to resume")
         raise
@@ -137,7 +147,7 @@ def _worker_init(threads: int) -> None:
 def execute(specs: list[RunSpec], db_path: str | Path, *, executor: str = "local", jobs: int = 1,
             no_eval: bool = False, eval_kwargs: dict | None = None, folder: str | Path | None = None,
             slurm: dict | None = None, poll: Callable[[], None] | None = None,
-            poll_interval: float = 0.5) -> list[dict]:
+            poll_interval: float = 0.5, deadline: float | None = None) -> list[dict]:
     """Run every spec; ``poll`` is called regularly while runs progress (the progress display).
 
     ``executor``: ``local`` (in this process when jobs == 1, else a spawn process pool of J
@@ -160,14 +170,15 @@ def execute(specs: list[RunSpec], db_path: str | Path, *, executor: str = "local
     if not payloads:
         return []
     if executor == "local" and jobs == 1:
-        return _run_inline(payloads, db_path, no_eval, eval_kwargs, poll, poll_interval)
+        return _run_inline(payloads, db_path, no_eval, eval_kwargs, poll, poll_interval, deadline)
     if executor == "local":
-        return _run_pool(payloads, db_path, jobs, limit, no_eval, eval_kwargs, poll, poll_interval)
+        return _run_pool(payloads, db_path, jobs, limit, no_eval, eval_kwargs, poll, poll_interval,
+                         deadline=deadline)
     return _run_submitit(payloads, db_path, executor, jobs, no_eval, eval_kwargs, folder, slurm or {},
-                         poll, poll_interval)
+                         poll, poll_interval, deadline)
 
 
-def _run_inline(payloads, db_path, no_eval, eval_kwargs, poll, poll_interval) -> list[dict]:
+def _run_inline(payloads, db_path, no_eval, eval_kwargs, poll, poll_interval, deadline=None) -> list[dict]:
     import threading
 
     stop = threading.Event()
@@ -184,7 +195,7 @@ def _run_inline(payloads, db_path, no_eval, eval_kwargs, poll, poll_interval) ->
         thread = threading.Thread(target=ticker, daemon=True)
         thread.start()
     try:
-        results = [run_one(p, db_path, no_eval, eval_kwargs) for p in payloads]
+        results = [run_one(p, db_path, no_eval, eval_kwargs, deadline) for p in payloads]
     finally:
         stop.set()
         if thread:
@@ -195,7 +206,7 @@ def _run_inline(payloads, db_path, no_eval, eval_kwargs, poll, poll_interval) ->
 
 
 def _run_pool(payloads, db_path, jobs, threads, no_eval, eval_kwargs, poll, poll_interval,
-              worker: Callable[..., dict] | None = None) -> list[dict]:
+              worker: Callable[..., dict] | None = None, deadline: float | None = None) -> list[dict]:
     """The local executor with J > 1: a spawn process pool; ``worker`` (default :func:`run_one`)
     is a parameter for the tests."""
     import multiprocessing as mp
@@ -204,7 +215,7 @@ def _run_pool(payloads, db_path, jobs, threads, no_eval, eval_kwargs, poll, poll
     ctx = mp.get_context("spawn")  # a clean interpreter: no forked torch thread pools or locks
     with ProcessPoolExecutor(max_workers=min(jobs, len(payloads)), mp_context=ctx,
                              initializer=_worker_init, initargs=(threads,)) as pool:
-        of = {pool.submit(worker or run_one, p, db_path, no_eval, eval_kwargs): p for p in payloads}
+        of = {pool.submit(worker or run_one, p, db_path, no_eval, eval_kwargs, deadline): p for p in payloads}
         pending = set(of)
         while pending:
             done, pending = wait(pending, timeout=poll_interval, return_when=FIRST_COMPLETED)
@@ -225,7 +236,7 @@ def _run_pool(payloads, db_path, jobs, threads, no_eval, eval_kwargs, poll, poll
 
 
 def _run_submitit(payloads, db_path, executor, jobs, no_eval, eval_kwargs, folder, slurm, poll,
-                  poll_interval) -> list[dict]:
+                  poll_interval, deadline=None) -> list[dict]:
     import submitit
 
     folder = Path(folder or "runs/.submitit")
@@ -247,7 +258,7 @@ def _run_submitit(payloads, db_path, executor, jobs, no_eval, eval_kwargs, folde
             params["slurm_partition"] = slurm["partition"]
         ex.update_parameters(**params)
     n = len(payloads)
-    job_list = ex.map_array(run_one, payloads, [db_path] * n, [no_eval] * n, [eval_kwargs] * n)
+    job_list = ex.map_array(run_one, payloads, [db_path] * n, [no_eval] * n, [eval_kwargs] * n, [deadline] * n)
     if executor == "submitit-debug":  # runs in this process when the result is asked for
         return [j.result() for j in job_list]
     results: list[dict | None] = [None] * n

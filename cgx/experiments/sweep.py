@@ -18,6 +18,8 @@ Everything here is validated before anything is written: a bad value is a one-li
 
 from __future__ import annotations
 
+import re
+
 import itertools
 from pathlib import Path
 from typing import Any, Callable
@@ -104,6 +106,26 @@ def parse_seeds(seeds: int | None, seed_list: str | None, default: int) -> list[
     if n < 1:
         raise CgxError(f"--seeds {n}: must be at least 1")
     return list(range(n))
+
+
+_DURATION = re.compile(r"^(?:(\d+(?:\.\d+)?)h)?(?:(\d+(?:\.\d+)?)m)?(?:(\d+(?:\.\d+)?)s)?$")
+
+
+def parse_duration(text: str, option: str = "--time-limit") -> float:
+    """Seconds in ``text``: ``90m``, ``2h``, ``1h30m``, ``45s``, or a bare number of minutes."""
+    t = text.strip().lower().replace(" ", "")
+    try:
+        seconds = float(t) * 60.0
+    except ValueError:
+        m = _DURATION.match(t)
+        if not t or m is None or not any(m.groups()):
+            raise CgxError(f"{option} {text!r}: expected a duration such as 90m, 2h, 1h30m, 45s "
+                           "(a bare number is minutes)") from None
+        h, mins, sec = (float(g) if g else 0.0 for g in m.groups())
+        seconds = h * 3600 + mins * 60 + sec
+    if not seconds > 0:
+        raise CgxError(f"{option} {text!r}: must be more than 0")
+    return seconds
 
 
 def known_methods(cfg_methods: list[str]) -> list[str]:

@@ -192,10 +192,12 @@ class _Recorder:
     """Collects per-step statistics and turns each update into store rows and checkpoints."""
 
     def __init__(self, runner: Any, store: Store, spec: RunSpec, start_updates: int, prev_seconds: float,
-                 save_interval: int, samples_per_update: int, on_update: Callable[[dict], None] | None):
+                 save_interval: int, samples_per_update: int, on_update: Callable[[dict], None] | None,
+                 deadline: float | None = None):
         import torch
 
         self.runner, self.store, self.spec = runner, store, spec
+        self.deadline = deadline
         self.start_updates = start_updates
         self.prev_seconds = prev_seconds
         self.save_interval = save_interval
@@ -323,8 +325,15 @@ class _Recorder:
     def save(self, path: str | None = None, infos: dict | None = None) -> None:
         update = self.runner.current_learning_iteration + 1
         total = self.spec.total_updates
-        if update == self.last_saved or not (update % self.save_interval == 0 or update >= total):
-            return
+        stop = self.deadline is not None and update < total and time.time() >= self.deadline
+        if update != self.last_saved and (stop or update % self.save_interval == 0 or update >= total):
+            self._save(update)
+        if stop:
+            print(f"# {now()} time limit: stopped after update {update} (checkpoint saved)", flush=True)
+            raise TimeLimitReached(f"stopped at the time limit after update {update} (checkpoint saved); "
+                                   "re-run to resume")
+
+    def _save(self, update: int) -> None:
         saved = self.runner.alg.save()
         saved["iter"] = update - 1
         saved["infos"] = {"updates": update, "config_hash": self.spec.config_hash, "rng": _rng_state(),
@@ -335,17 +344,26 @@ class _Recorder:
         self.last_saved = update
 
 
+class TimeLimitReached(Exception):
+    """The sweep's ``--time-limit`` passed: the run saved a checkpoint at its last update and stopped."""
+
+
 def train(spec: RunSpec, db_path: str | Path, *, env_factory: Callable | None = None,
-          on_update: Callable[[dict], None] | None = None, quiet_stdout: bool = True, lock: bool = True) -> dict:
-    """Train ``spec`` holding its run lock (``lock=False``: the caller holds it); see :func:`_train`."""
+          on_update: Callable[[dict], None] | None = None, quiet_stdout: bool = True, lock: bool = True,
+          deadline: float | None = None) -> dict:
+    """Train ``spec`` holding its run lock (``lock=False``: the caller holds it); see :func:`_train`.
+    ``deadline`` (``time.time()`` seconds): after the first update that ends past it, save a
+    checkpoint there and raise :class:`TimeLimitReached` (``cgx run --time-limit``)."""
+    kw = dict(env_factory=env_factory, on_update=on_update, quiet_stdout=quiet_stdout, deadline=deadline)
     if not lock:
-        return _train(spec, db_path, env_factory=env_factory, on_update=on_update, quiet_stdout=quiet_stdout)
+        return _train(spec, db_path, **kw)
     with run_lock(spec.run_dir):
-        return _train(spec, db_path, env_factory=env_factory, on_update=on_update, quiet_stdout=quiet_stdout)
+        return _train(spec, db_path, **kw)
 
 
 def _train(spec: RunSpec, db_path: str | Path, *, env_factory: Callable | None = None,
-           on_update: Callable[[dict], None] | None = None, quiet_stdout: bool = True) -> dict:
+           on_update: Callable[[dict], None] | None = None, quiet_stdout: bool = True,
+           deadline: float | None = None) -> dict:
     """Train ``spec`` to ``spec.total_updates`` (resuming from its newest checkpoint).
 
     The store row must exist (``Store.register_run``); this marks it running and records every
@@ -410,7 +428,7 @@ def _train(spec: RunSpec, db_path: str | Path, *, env_factory: Callable | None =
                 runner.current_learning_iteration = start
                 _set_rng_state(loaded.get("infos", {}).get("rng"))
             recorder = _Recorder(runner, store, spec, start, prev_seconds, prof.save_interval,
-                                 samples_per_update, on_update)
+                                 samples_per_update, on_update, deadline)
             if latest is not None:
                 recorder.load_loop_state(loaded.get("loop"))
             t0 = time.perf_counter()

@@ -21,7 +21,8 @@ def write_config(tmp_path: Path, also_stochastic: bool = False, **smoke) -> Path
     return path
 
 
-def die_on_seed_1(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: dict | None = None) -> dict:
+def die_on_seed_1(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: dict | None = None,
+                  deadline: float | None = None) -> dict:
     """A pool worker that kills its process for seed 1 (as the OOM killer would) and trains the rest."""
     import os
 
@@ -29,4 +30,4 @@ def die_on_seed_1(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwa
 
     if spec_json["seed"] == 1:
         os._exit(9)
-    return run_one(spec_json, db_path, no_eval, eval_kwargs)
+    return run_one(spec_json, db_path, no_eval, eval_kwargs, deadline)

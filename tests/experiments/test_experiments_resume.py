@@ -369,3 +369,85 @@ def test_an_interrupted_run_carried_in_an_export_resumes_on_another_machine(tmp_
     out = cgx(tmp_path / "b", "db", "import", "--csv", str(tmp_path / "carry2"), "--db", "other.sqlite")
     assert out.exit_code != 0 and "already holds checkpoints" in out.output
     assert not (tmp_path / "b/other.sqlite").exists()
+
+
+@pytest.mark.parametrize("text, seconds", [("90m", 5400), ("2h", 7200), ("1h30m", 5400), ("45s", 45),
+                                           ("1.5", 90), (" 2H ", 7200)])
+def test_time_limits_parse(text, seconds):
+    from cgx.experiments.sweep import parse_duration
+
+    assert parse_duration(text) == seconds
+
+
+@pytest.mark.parametrize("text", ["", "abc", "5 min", "0", "-3", "h"])
+def test_bad_time_limits_name_the_option(text):
+    from cgx.errors import CgxError
+    from cgx.experiments.sweep import parse_duration
+
+    with pytest.raises(CgxError, match="--time-limit"):
+        parse_duration(text)
+
+
+def test_a_run_past_the_time_limit_checkpoints_stops_and_resumes_to_the_same_numbers(tmp_path, monkeypatch):
+    """--time-limit: the run saves a checkpoint after the update that ends past the deadline (here
+    update 1, off the save interval), stays resumable (row running, shown interrupted), and the
+    resumed run ends with the weights of a run that went straight through. A run the deadline
+    finds not started is left as it is."""
+    import types
+
+    import torch
+    from typer.testing import CliRunner
+
+    import cgx.experiments.executors as executors
+    import cgx.experiments.sweep as sweep
+    from cgx.cli import app
+    from cgx.config import read_yaml
+    from cgx.experiments import checkpoints as ck
+    from cgx.experiments.cli import status_rows
+    from cgx.experiments.sweep import plan_runs
+    from cgx.experiments.train import store_config, train
+
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    cfg = write_config(tmp_path, updates=6, save_interval=3, num_envs=16)
+
+    def registered(root: Path):
+        (spec,) = plan_runs(read_yaml(cfg), str(cfg), tasks=["toy_push"], methods=["mc"], ablations=None,
+                            seeds=[0], profile="smoke", grid=[], runs_root=str(root / "runs"))
+        with Store(root / "results.sqlite") as s:
+            spec.run_id, _ = s.register_run(task=spec.task, method=spec.method, variant=spec.variant, seed=0,
+                                            profile=spec.profile, config=store_config(spec),
+                                            config_hash=spec.config_hash, total_updates=6, run_dir=spec.run_dir)
+        return spec
+
+    straight = registered(tmp_path / "straight")
+    train(straight, tmp_path / "straight/results.sqlite")
+
+    spec = registered(tmp_path / "limited")
+    db = str(tmp_path / "limited/results.sqlite")
+    assert executors.run_one(spec.to_json(), db, True, None, deadline=0.0)["status"] == "not started"
+    assert not ck.list_checkpoints(spec.run_dir)
+    # the deadline has not passed when the run starts (executors' clock), and has by update 1 (train's)
+    monkeypatch.setattr(executors, "time", types.SimpleNamespace(time=lambda: 0.0))
+    out = executors.run_one(spec.to_json(), db, True, None, deadline=1.0)
+    monkeypatch.undo()
+    assert out["status"] == "stopped" and "time limit" in out["error"]
+    assert list(ck.list_checkpoints(spec.run_dir)) == [1]
+    with Store(db) as s:
+        (row,) = status_rows(s)
+    assert row["status"] == "running" and row["shown_status"] == "interrupted" and row["updates"] == 1
+
+    assert train(spec, db)["resumed_from"] == 1
+    final = lambda d: torch.load(ck.checkpoint_path(d, 6), weights_only=False)["actor_state_dict"]  # noqa: E731
+    a, b = final(straight.run_dir), final(spec.run_dir)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+    # the CLI: a limit that has passed leaves every run as it was, says so, and exits 0
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    monkeypatch.setattr(sweep, "parse_duration", lambda text, option="--time-limit": -1e9)
+    result = CliRunner().invoke(app, ["-c", str(cfg), "run", "--task", "toy_push", "--method", "mc", "--seeds", "2",
+                                      "--profile", "smoke", "--jobs", "1", "--time-limit", "5m"])
+    assert result.exit_code == 0, result.output
+    assert "0 stopped at a checkpoint, 2 not started" in result.output
+    with Store(tmp_path / "results.sqlite") as s:
+        assert [r["status"] for r in s.select_runs()] == ["pending", "pending"]
