@@ -134,17 +134,14 @@ def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def norm_rows(v: np.ndarray) -> np.ndarray:
-    """Euclidean norm of each column of (k, N) rows.
+    """Euclidean norm of each column of (k, N) rows: torch's ``Tensor.norm(dim=1)`` on the (N, k)
+    copy, which is what the reference term functions run.
 
-    The same values as ``torch.linalg.vector_norm(v.T, dim=1)`` (what ``Tensor.norm(dim=1)``
-    runs), which accumulates the squares with fused multiply-adds in order: numpy's ``vecdot``
-    does the same (tests check both agree), a plain sum of squares rounds differently."""
-    if _vecdot is None:  # numpy < 2
-        return torch.from_numpy(np.ascontiguousarray(v.T)).norm(dim=1).numpy()
-    return np.sqrt(_vecdot(v, v, axis=0))
-
-
-_vecdot = getattr(np, "vecdot", None)
+    Why torch and not numpy's ``vecdot``: the two round alike only where torch's CPU kernel sums the
+    squares in numpy's order. On an AVX2 CPU (session 10's) torch's vectorised kernel differs by 1
+    ulp in about one row in seven, so the fast path would no longer equal the term functions. The
+    torch call costs about 17 us for 512 envs against 9 us, a few calls a step of about 75 ms."""
+    return torch.from_numpy(np.ascontiguousarray(v.T)).norm(dim=1).numpy()
 
 
 def quat_rotate_rows(q: np.ndarray, v: np.ndarray) -> np.ndarray:
