@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Regenerate this folder's figures, tables and export from the store (results.sqlite).
+# Regenerate this folder's figures, tables and export (with the unfinished runs' newest checkpoints)
+# from the store (results.sqlite).
 # Usage, from the repository root:  bash reports/make_reports.sh [OUT]   (OUT defaults to reports)
 # `cgx report all` is not used: curves.* and schedule.* are session 6's (reports/README, Files).
 set -euo pipefail
@@ -14,4 +15,4 @@ cgx report stats "${capped[@]}" --out "$out/capped"
 cgx report runs "${capped[@]}" --out "$out/capped"
 cgx report fig5 "${capped[@]}" --stochastic --out "$out/capped-sampled"
 cgx report table "${capped[@]}" --stochastic --out "$out/capped-sampled"
-cgx db export --csv "$out/export" --for-reports
+cgx db export --csv "$out/export" --for-reports --carry   # --carry: unfinished runs resume on the next machine
