@@ -38,6 +38,22 @@ def _updates(db: Path, seed: int) -> int:
     return int(rows[0]["updates"]) if rows else 0
 
 
+def registered_run(cfg: Path, root: Path, method: str, total: int):
+    """A toy_push smoke run of ``method`` (seed 0) planned under ``root/runs`` and registered in
+    ``root/results.sqlite``: the spec, with its run id."""
+    from cgx.config import read_yaml
+    from cgx.experiments.sweep import plan_runs
+    from cgx.experiments.train import store_config
+
+    (spec,) = plan_runs(read_yaml(cfg), str(cfg), tasks=["toy_push"], methods=[method], ablations=None, seeds=[0],
+                        profile="smoke", grid=[], runs_root=str(root / "runs"))
+    with Store(root / "results.sqlite") as s:
+        spec.run_id, _ = s.register_run(task=spec.task, method=spec.method, variant=spec.variant, seed=0,
+                                        profile=spec.profile, config=store_config(spec), config_hash=spec.config_hash,
+                                        total_updates=total, run_dir=spec.run_dir)
+    return spec
+
+
 def test_sigkill_mid_sweep_then_rerun_finishes_every_run_exactly_once(tmp_path):
     total = 60
     cfg = write_config(tmp_path, updates=total, save_interval=5, num_envs=32)
@@ -281,10 +297,8 @@ def test_an_interrupted_run_carried_in_an_export_resumes_on_another_machine(tmp_
     from typer.testing import CliRunner
 
     from cgx.cli import app
-    from cgx.config import read_yaml
     from cgx.experiments import checkpoints as ck
-    from cgx.experiments.sweep import plan_runs
-    from cgx.experiments.train import store_config, train
+    from cgx.experiments.train import train
 
     monkeypatch.setenv("OMP_NUM_THREADS", "1")
     cfg = write_config(tmp_path, updates=6, save_interval=3, num_envs=16)
@@ -296,12 +310,7 @@ def test_an_interrupted_run_carried_in_an_export_resumes_on_another_machine(tmp_
         return result
 
     def trained(root: Path, crash_at: int | None):
-        (spec,) = plan_runs(read_yaml(cfg), str(cfg), tasks=["toy_push"], methods=["mc+ws"], ablations=None,
-                            seeds=[0], profile="smoke", grid=[], runs_root=str(root / "runs"))
-        with Store(root / "results.sqlite") as s:
-            spec.run_id, _ = s.register_run(task=spec.task, method=spec.method, variant=spec.variant, seed=0,
-                                            profile=spec.profile, config=store_config(spec),
-                                            config_hash=spec.config_hash, total_updates=6, run_dir=spec.run_dir)
+        spec = registered_run(cfg, root, "mc+ws", 6)
 
         def crash(info):
             if info["update"] == crash_at:
@@ -401,23 +410,15 @@ def test_a_run_past_the_time_limit_checkpoints_stops_and_resumes_to_the_same_num
     import cgx.experiments.executors as executors
     import cgx.experiments.sweep as sweep
     from cgx.cli import app
-    from cgx.config import read_yaml
     from cgx.experiments import checkpoints as ck
     from cgx.experiments.cli import status_rows
-    from cgx.experiments.sweep import plan_runs
-    from cgx.experiments.train import store_config, train
+    from cgx.experiments.train import train
 
     monkeypatch.setenv("OMP_NUM_THREADS", "1")
     cfg = write_config(tmp_path, updates=6, save_interval=3, num_envs=16)
 
     def registered(root: Path):
-        (spec,) = plan_runs(read_yaml(cfg), str(cfg), tasks=["toy_push"], methods=["mc"], ablations=None,
-                            seeds=[0], profile="smoke", grid=[], runs_root=str(root / "runs"))
-        with Store(root / "results.sqlite") as s:
-            spec.run_id, _ = s.register_run(task=spec.task, method=spec.method, variant=spec.variant, seed=0,
-                                            profile=spec.profile, config=store_config(spec),
-                                            config_hash=spec.config_hash, total_updates=6, run_dir=spec.run_dir)
-        return spec
+        return registered_run(cfg, root, "mc", 6)
 
     straight = registered(tmp_path / "straight")
     train(straight, tmp_path / "straight/results.sqlite")
