@@ -28,6 +28,15 @@ CARRY_DIR = "checkpoints"
 _RUN_DIR = re.compile(r"^\d+$")
 
 
+def _atomic_copy(src: Path, dst: Path, copied: list[Path]) -> None:
+    """Copy through a temporary file and a rename; both paths go into ``copied`` first."""
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dst.with_name(f".{dst.name}.{os.getpid()}.tmp")
+    copied += [tmp, dst]
+    shutil.copyfile(src, tmp)
+    os.replace(tmp, dst)
+
+
 def unfinished_runs(store) -> list[dict]:
     """Runs whose training is not done (pending, running, interrupted, failed), by id."""
     return [r for r in store.select_runs() if r["status"] != "finished"]
@@ -65,10 +74,7 @@ def copy_checkpoints(wanted: dict[int, Path], out_dir: str | Path, unfinished: s
     written = []
     for run_id, src in wanted.items():
         dst = root / str(run_id) / src.name
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        tmp = dst.with_name(f".{dst.name}.{os.getpid()}.tmp")
-        shutil.copyfile(src, tmp)
-        os.replace(tmp, dst)
+        _atomic_copy(src, dst, [])
         written.append(dst)
     if root.is_dir():
         for d in root.iterdir():
@@ -139,9 +145,5 @@ def restore_checkpoints(plan: list[Carried], store, copied: list[Path]) -> None:
     fails (the caller holds the store's transaction)."""
     for c in plan:
         dst = ck.checkpoint_path(c.run_dir, int(ck.CHECKPOINT_NAME.match(c.source.name).group(1)))
-        dst.parent.mkdir(parents=True, exist_ok=True)
-        tmp = dst.with_name(f".{dst.name}.{os.getpid()}.tmp")
-        copied += [tmp, dst]
-        shutil.copyfile(c.source, tmp)
-        os.replace(tmp, dst)
+        _atomic_copy(c.source, dst, copied)
         store.db["runs"].update(c.run_id, {"run_dir": str(c.run_dir)})
