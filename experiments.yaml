@@ -288,6 +288,23 @@ ablations:
       profiles.cpu.updates: 2400
       profiles.cpu.std_schedule: {kind: linear, from: 0.2, to: 0.08, start: 0.5, end: 0.8, unit: fraction}
       tasks.chair_transport.contact_sharp_std: 0.1
+  chair-sharp-keep-contact:
+    # chair-sharp-contact with a softer handover: exploration ends at 0.25, not 0.01, and the task
+    # at 0.5 (task : exploration 2 : 1 after the window, against 75 : 1). PPO at fixed weights
+    # (exploration 0.75, task 0.1: run 49) kept its hook on the chair and reached 24.5 %, while two
+    # of three MC+WS seeds lost the chair once the exploration weight fell (reports/tuning.md,
+    # tenth and eleventh passes). PPO and MC keep the initial weights, so for them this equals
+    # chair-sharp-contact.
+    method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
+    tasks: [chair_transport]
+    description: "chair-sharp-contact, final weights task 0.5, exploration 0.25 (a softer handover)"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.final: {task: 0.5, exploration: 0.25, regularisation: 0.24}
+      weights.window: [0.125, 0.375]
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      tasks.chair_transport.contact_sharp_std: 0.1
   exploration-first:
     method: mc+ws
     description: "diagnostic, not the paper's method: exploration leads (0.75) and hands over to the task (0.1 -> 0.75) in the window"

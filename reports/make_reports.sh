@@ -6,6 +6,7 @@
 set -euo pipefail
 out="${1:-reports}"
 capped=(--variant exploration-led-capped --task box_push)
+chair=(--variant chair-sharp-contact --task chair_transport)   # the chair sweep's setting
 cgx report fig5 --out "$out"
 cgx report table --out "$out"
 cgx report stats --out "$out"
@@ -15,4 +16,7 @@ cgx report stats "${capped[@]}" --out "$out/capped"
 cgx report runs "${capped[@]}" --out "$out/capped"
 cgx report fig5 "${capped[@]}" --stochastic --out "$out/capped-sampled"
 cgx report table "${capped[@]}" --stochastic --out "$out/capped-sampled"
+cgx report fig5 "${chair[@]}" --out "$out/chair"
+cgx report table "${chair[@]}" --out "$out/chair"
+cgx report runs "${chair[@]}" --out "$out/chair"
 cgx db export --csv "$out/export" --for-reports --carry   # --carry: unfinished runs resume on the next machine
