@@ -101,9 +101,14 @@ def fig5(rates: pd.DataFrame, outcomes: Sequence[str], subtitles: dict[str, str]
     per_group = 0.09 * len(outcomes) + 0.1
     # <= a two-column page, unless ablation blocks make more groups than fit there readably
     widest = 7.2 if sum(n_labels) <= 10 else 12.0
-    width = min(widest, max(3.4, 0.7 + sum(per_group * n + 0.35 for n in n_labels)))
     # rotated when the labels would meet: many groups, or long labels ("PPO [exploration-led-capped]")
-    rotate = max(n_labels) > 3 or rates["label"].str.len().max() > 14
+    longest = int(rates["label"].str.len().max())
+    rotate = max(n_labels) > 3 or longest > 14
+    # never narrower than the legend row, nor than the first rotated label reaching left of its tick
+    # (at 3.4 in, one panel of four long labels put the y label under the tick labels)
+    legend_w = sum(0.06 * len(outcome_name(o)) + 0.4 for o in outcomes)
+    label_w = 0.055 * longest * 0.87 + 0.6 if rotate else 0.0
+    width = min(widest, max(3.4, legend_w, label_w + sum(per_group * n + 0.35 for n in n_labels)))
     fig = new_figure(width, 2.5 if rotate else 2.2)
     axes = fig.subplots(1, len(tasks), sharey=True, squeeze=False, gridspec_kw={"width_ratios": n_labels})[0]
     bar_w = 0.84 / len(outcomes)
