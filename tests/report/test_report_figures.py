@@ -1,0 +1,31 @@
+"""Figure layout: what a reader sees is not clipped or overlapped (measured on the drawn figure)."""
+
+import pandas as pd
+import pytest
+
+from cgx.report import figures
+
+OUTCOMES = ["success", "missed_contact", "tipover", "timeout", "collision"]
+
+
+def _rates(labels):
+    rows = [{"task": "chair_transport", "label": lab, "outcome": o, "mean": 0.2, "std": 0.05}
+            for lab in labels for o in OUTCOMES]
+    return pd.DataFrame(rows)
+
+
+@pytest.mark.parametrize("labels", [
+    ["PPO", "MC"],  # short labels, upright
+    [f"{m} [chair-sharp-contact]" for m in ("PPO", "MC", "MC+WS", "MC+WS (no exp.)")],  # one panel, rotated
+])
+def test_fig5_legend_fits_and_ylabel_clears_the_ticks(labels):
+    fig = figures.fig5(_rates(labels), OUTCOMES, {"chair_transport": "profile cpu · 1 seed"})
+    renderer = fig.canvas.get_renderer()
+    fig.canvas.draw()
+    width_px = fig.get_figwidth() * fig.dpi
+    legend = fig.legends[0].get_window_extent(renderer)
+    assert legend.x0 >= 0 and legend.x1 <= width_px  # the legend row is not cut at the edges
+    ax = fig.axes[0]
+    ylabel = ax.yaxis.label.get_window_extent(renderer)
+    ticks = [t.get_window_extent(renderer) for t in ax.get_yticklabels() if t.get_text()]
+    assert ticks and ylabel.x1 <= min(t.x0 for t in ticks)  # the y label is left of its tick labels
