@@ -106,8 +106,10 @@ def fig5(rates: pd.DataFrame, outcomes: Sequence[str], subtitles: dict[str, str]
     rotate = max(n_labels) > 3 or longest > 14
     # never narrower than the legend row, nor than the first rotated label reaching left of its tick
     # (at 3.4 in, one panel of four long labels put the y label under the tick labels)
+    # (inches: about 0.06 a legend character plus its patch and gap; a tick label at 30 degrees
+    # reaches 0.055 * cos(30) a character left of its tick)
     legend_w = sum(0.06 * len(outcome_name(o)) + 0.4 for o in outcomes)
-    label_w = 0.055 * longest * 0.87 + 0.6 if rotate else 0.0
+    label_w = 0.055 * np.cos(np.radians(30)) * longest + 0.6 if rotate else 0.0
     width = min(widest, max(3.4, legend_w, label_w + sum(per_group * n + 0.35 for n in n_labels)))
     fig = new_figure(width, 2.5 if rotate else 2.2)
     axes = fig.subplots(1, len(tasks), sharey=True, squeeze=False, gridspec_kw={"width_ratios": n_labels})[0]
