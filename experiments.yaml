@@ -305,6 +305,22 @@ ablations:
       profiles.cpu.updates: 1200
       profiles.cpu.std_range: [0.1, 0.2]
       tasks.chair_transport.contact_sharp_std: 0.1
+  chair-sharp-task-share:
+    # chair-sharp-contact with the task at 0.4 from the start, not 0.1. The multi-critic normalises
+    # each head's advantages and mixes them by the weights, so at 0.1 : 0.75 the task head has
+    # little say, while PPO scales the raw rewards, whose task terms (10 and 15 against 3) keep a
+    # large share of its return: PPO at those weights reached 24.5 % (run 49), MC 1.5 % (run 56).
+    # Here the task has about as much say in MC+WS from the first update (reports/tuning.md,
+    # eleventh and twelfth passes).
+    method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
+    tasks: [chair_transport]
+    description: "chair-sharp-contact, initial weights task 0.4, exploration 0.75"
+    set:
+      weights.initial: {task: 0.4, exploration: 0.75}
+      weights.window: [0.125, 0.375]
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      tasks.chair_transport.contact_sharp_std: 0.1
   exploration-first:
     method: mc+ws
     description: "diagnostic, not the paper's method: exploration leads (0.75) and hands over to the task (0.1 -> 0.75) in the window"

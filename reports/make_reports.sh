@@ -19,4 +19,4 @@ cgx report table "${capped[@]}" --stochastic --out "$out/capped-sampled"
 cgx report fig5 "${chair[@]}" --out "$out/chair"
 cgx report table "${chair[@]}" --out "$out/chair"
 cgx report runs "${chair[@]}" --out "$out/chair"
-cgx db export --csv "$out/export" --for-reports --carry   # --carry: unfinished runs resume on the next machine
+cgx db export --csv "$out/export" --for-reports --carry --gzip metrics   # --carry: unfinished runs resume on the next machine

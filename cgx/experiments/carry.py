@@ -15,6 +15,7 @@ networks); a carried run cannot be re-evaluated at older checkpoints.
 from __future__ import annotations
 
 import csv
+import gzip
 import os
 import re
 import shutil
@@ -23,6 +24,7 @@ from pathlib import Path
 
 from cgx.errors import CgxError
 from cgx.experiments import checkpoints as ck
+from cgx.experiments.store import Store
 
 CARRY_DIR = "checkpoints"
 _RUN_DIR = re.compile(r"^\d+$")
@@ -111,7 +113,10 @@ def plan_import(in_dir: str | Path, runs_root: str | Path) -> list[Carried]:
     root = folder / CARRY_DIR
     if not root.is_dir():
         return []
-    with open(folder / "runs.csv", newline="") as fh:
+    runs_file = Store.export_file(folder, "runs")
+    if runs_file is None:
+        raise CgxError(f"{folder / 'runs.csv'}: no such file (give the folder `cgx db export --csv` wrote)")
+    with (gzip.open if runs_file.suffix == ".gz" else open)(runs_file, "rt", newline="") as fh:
         rows = {int(r["id"]): r for r in csv.DictReader(fh)}
     plan = []
     for d in sorted((p for p in root.iterdir() if p.is_dir() and _RUN_DIR.match(p.name)), key=lambda p: int(p.name)):
@@ -121,7 +126,7 @@ def plan_import(in_dir: str | Path, runs_root: str | Path) -> list[Carried]:
         src, run_id = files[0], int(d.name)
         row = rows.get(run_id)
         if row is None:
-            raise CgxError(f"{src}: run {run_id} is in no {folder / 'runs.csv'} row")
+            raise CgxError(f"{src}: run {run_id} is in no {runs_file} row")
         if row["status"] == "finished":
             raise CgxError(f"{src}: run {run_id} is finished; only unfinished runs are carried")
         try:

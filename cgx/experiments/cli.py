@@ -480,6 +480,9 @@ def register(app: typer.Typer) -> None:
         for_reports: bool = typer.Option(False, "--for-reports", help="metrics.csv with only the rows the reports "
                                          "read (curve metrics at the plotted updates, the weights): ~11 % of the "
                                          "table, small enough to commit; `cgx db import` of it gives the same curves."),
+        gzip: Optional[List[str]] = typer.Option(None, "--gzip", help="Write this table as TABLE.csv.gz (gzip, "
+                                                 "byte-stable; metrics: ~6x smaller), which `cgx db import` reads "
+                                                 "too (repeatable; default: plain CSV)."),
         carry: bool = typer.Option(False, "--carry", help="Also DIR/checkpoints/<id>/: the newest checkpoint of "
                                    "every unfinished run, with all its metrics rows, so that `cgx db import` on "
                                    "another machine lets `cgx run` resume it there (2 MB a run at the cpu profile)."),
@@ -501,7 +504,7 @@ def register(app: typer.Typer) -> None:
                     def flt(df):  # a carried run's curve is thinned when it is exported finished
                         whole = df["run_id"].isin(unfinished)
                         return df[whole | df.index.isin(thin(df[~whole]).index)]
-                for p in store.export_csv(csv, table, metrics_filter=flt):
+                for p in store.export_csv(csv, table, metrics_filter=flt, gzip=gzip):
                     console.print(str(p), highlight=False, soft_wrap=True)
                 if carry:
                     for p in carry_mod.copy_checkpoints(wanted, csv, unfinished):
@@ -517,7 +520,8 @@ def register(app: typer.Typer) -> None:
     def import_(
         ctx: typer.Context,
         csv: Path = typer.Option(..., "--csv", help="Folder that `cgx db export --csv` wrote (runs.csv required; "
-                                                     "metrics.csv and episodes.csv read when there)."),
+                                                     "metrics.csv and episodes.csv read when there; each may "
+                                                     "be .csv.gz)."),
         db: Optional[Path] = typer.Option(None, "--db", help="Results store to add the rows to (default: paths.db; "
                                                            "created if missing)."),
         runs_dir: Optional[Path] = typer.Option(None, "--runs-dir", help="Root of the run folders that carried "
@@ -537,7 +541,7 @@ def register(app: typer.Typer) -> None:
 
             raw, source = _base_raw(ctx)
             runs_root, db_path = _paths(raw, source, runs_dir, db)
-            if not (Path(csv) / "runs.csv").is_file():
+            if Store.export_file(csv, "runs") is None:
                 raise CgxError(f"{Path(csv) / 'runs.csv'}: no such file (give the folder `cgx db export --csv` wrote)")
             plan = carry_mod.plan_import(csv, runs_root)  # checked before the store is touched
             created = not Path(db_path).exists()

@@ -103,6 +103,15 @@ def test_run_trains_evaluates_skips_and_forces(here):
     rerun = cgx("-c", str(cfg), "run", "--task", "toy_push", "--method", "mc+ws", "--seeds", "2", "--profile", "smoke",
                 "--db", "copy.sqlite", "--no-eval")
     assert rerun.exit_code == 0 and rerun.output.count("skipped; --force re-runs it") == 2, rerun.output
+    packed = cgx("-c", str(cfg), "db", "export", "--csv", "gz", "--gzip", "metrics")
+    assert packed.exit_code == 0 and {p.name for p in (here / "gz").iterdir()} == {"runs.csv", "metrics.csv.gz",
+                                                                                  "episodes.csv"}
+    unpacked = cgx("-c", str(cfg), "db", "import", "--csv", "gz", "--db", "copy2.sqlite")
+    assert unpacked.exit_code == 0 and "2 runs" in unpacked.output, unpacked.output
+    with Store("copy2.sqlite") as a, Store("copy.sqlite") as b:
+        assert a.metrics_df().equals(b.metrics_df())
+    typo = cgx("-c", str(cfg), "db", "export", "--csv", "gz2", "--gzip", "metric")
+    assert typo.exit_code == 2 and "--gzip 'metric': no such table" in typo.stderr and not (here / "gz2").exists()
     bad = cgx("-c", str(cfg), "db", "import", "--csv", "nowhere", "--db", "fresh.sqlite")
     assert bad.exit_code == 2 and "nowhere/runs.csv: no such file" in bad.stderr
     assert not (here / "fresh.sqlite").exists()

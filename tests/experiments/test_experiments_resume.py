@@ -331,7 +331,8 @@ def test_an_interrupted_run_carried_in_an_export_resumes_on_another_machine(tmp_
 
     straight = trained(tmp_path / "straight", None)
     trained(tmp_path / "a", crash_at=5)  # checkpoint 3, metrics to update 5
-    out = cgx(tmp_path / "a", "db", "export", "--csv", str(tmp_path / "carry"), "--for-reports", "--carry")
+    out = cgx(tmp_path / "a", "db", "export", "--csv", str(tmp_path / "carry"), "--for-reports", "--carry",
+              "--gzip", "metrics", "--gzip", "runs")  # as reports/make_reports.sh, and runs.csv gzipped too
     assert out.exit_code == 0, out.output
     assert [p.name for p in (tmp_path / "carry/checkpoints/1").iterdir()] == ["model_3.pt"]
     # the checkpoint holds the training time to update 3, less than the row's (to update 4)

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import gzip
 import multiprocessing as mp
 import sqlite3
+import time
 
 import pytest
 from cgx.errors import CgxError
@@ -195,6 +197,41 @@ def test_csv_import_names_the_bad_file_and_writes_nothing(tmp_path, table, edit,
         assert len(t.runs_df()) == 0 and len(t.episodes_df()) == 0
     with pytest.raises(CgxError, match="no such file"):
         Store(tmp_path / "c.sqlite").import_csv(tmp_path / "nowhere")
+
+
+def test_gzipped_export_is_byte_stable_and_imports_like_the_plain_one(tmp_path):
+    with _filled_store(tmp_path / "a.sqlite") as s:
+        s.export_csv(tmp_path / "csv")
+        paths = s.export_csv(tmp_path / "gz", gzip=["metrics", "runs"])
+        assert [p.name for p in paths] == ["runs.csv.gz", "metrics.csv.gz", "episodes.csv"]
+        first = paths[1].read_bytes()
+        time.sleep(1.1)  # the gzip header's time would differ by now
+        s.export_csv(tmp_path / "gz", gzip=["metrics", "runs"])
+        assert paths[1].read_bytes() == first
+        assert gzip.decompress(first) == (tmp_path / "csv" / "metrics.csv").read_bytes()
+        s.export_csv(tmp_path / "csv", ["metrics"], gzip=["metrics"])  # the plain file it replaces goes
+        assert not (tmp_path / "csv" / "metrics.csv").exists() and (tmp_path / "csv" / "metrics.csv.gz").is_file()
+        with pytest.raises(CgxError, match="--gzip 'metric': no such table"):
+            s.export_csv(tmp_path / "bad", gzip=["metric"])
+    assert not (tmp_path / "bad").exists()
+    with Store(tmp_path / "b.sqlite") as t:
+        assert t.import_csv(tmp_path / "gz") == {"runs": 2, "metrics": 7, "episodes": 2}
+    assert _dump(tmp_path / "a.sqlite") == _dump(tmp_path / "b.sqlite")
+
+
+def test_import_refuses_both_forms_of_a_table_and_a_broken_gzip(tmp_path):
+    with _filled_store(tmp_path / "a.sqlite") as s:
+        s.export_csv(tmp_path / "csv", gzip=["metrics"])
+    (tmp_path / "csv" / "metrics.csv").write_text("run_id,update,name,value\n")
+    with Store(tmp_path / "b.sqlite") as t:
+        with pytest.raises(CgxError, match="metrics.csv and metrics.csv.gz: both are there"):
+            t.import_csv(tmp_path / "csv")
+        (tmp_path / "csv" / "metrics.csv").unlink()
+        gz = tmp_path / "csv" / "metrics.csv.gz"
+        gz.write_bytes(gz.read_bytes()[:30])  # cut short, as by an interrupted copy
+        with pytest.raises(CgxError, match=r"metrics.csv.gz: unreadable"):
+            t.import_csv(tmp_path / "csv")
+        assert len(t.runs_df()) == 0
 
 
 def test_an_older_store_gains_the_versions_column(tmp_path):
