@@ -81,7 +81,9 @@ def _percent_axis(ax, axis: str = "y") -> None:
 
 
 def _std(v: float) -> float:
-    return 0.0 if not np.isfinite(v) else float(v)
+    """A bar's error: the seed std, or NaN (no error bar drawn, not a zero-length one) where it is
+    undefined: one seed."""
+    return float(v) if np.isfinite(v) else float("nan")
 
 
 # ---------------------------------------------------------------------------------------------

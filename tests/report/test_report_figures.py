@@ -29,3 +29,13 @@ def test_fig5_legend_fits_and_ylabel_clears_the_ticks(labels):
     ylabel = ax.yaxis.label.get_window_extent(renderer)
     ticks = [t.get_window_extent(renderer) for t in ax.get_yticklabels() if t.get_text()]
     assert ticks and ylabel.x1 <= min(t.x0 for t in ticks)  # the y label is left of its tick labels
+
+
+def test_fig5_draws_no_error_bar_for_a_one_seed_method():
+    rates = _rates(["PPO", "MC"])
+    rates.loc[rates["label"] == "MC", "std"] = float("nan")  # one seed: std undefined
+    fig = figures.fig5(rates, OUTCOMES, {"chair_transport": "profile cpu · 1-3 seeds"})
+    fig.canvas.draw()
+    drawn = [seg for c in fig.axes[0].containers if getattr(c, "errorbar", None) is not None
+             for seg in c.errorbar.lines[2][0].get_segments() if len(seg)]
+    assert len(drawn) == len(OUTCOMES)  # PPO's five bars, none of MC's
