@@ -478,8 +478,9 @@ def register(app: typer.Typer) -> None:
         table: Optional[List[str]] = typer.Option(None, "--table", help="Only this table: runs, metrics or episodes "
                                                   "(repeatable; default: all three; metrics is the big one)."),
         for_reports: bool = typer.Option(False, "--for-reports", help="metrics.csv with only the rows the reports "
-                                         "read (curve metrics at the plotted updates, the weights): ~11 % of the "
-                                         "table, small enough to commit; `cgx db import` of it gives the same curves."),
+                                         "read (curve metrics at the plotted updates, the weights, the heads' "
+                                         "advantage spreads): ~16 % of the table, small enough to commit; "
+                                         "`cgx db import` of it gives the same curves."),
         gzip: Optional[List[str]] = typer.Option(None, "--gzip", help="Write this table as TABLE.csv.gz (gzip, "
                                                  "byte-stable; metrics: ~6x smaller), which `cgx db import` reads "
                                                  "too (repeatable; default: plain CSV)."),

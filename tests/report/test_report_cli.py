@@ -399,7 +399,7 @@ def test_groups_sort_plain_methods_first_then_each_variant_as_a_block():
 
 
 def test_a_thin_export_imports_to_the_same_curves_and_schedule(tmp_path):
-    """`cgx db export --for-reports` keeps ~5 % of the metrics; a store imported from it gives the
+    """`cgx db export --for-reports` keeps a fraction of the metrics; a store imported from it gives the
     curves and schedule the whole store gives (500 updates: the curves are decimated every 3rd)."""
     from cgx.experiments.store import Store
 
@@ -413,13 +413,16 @@ def test_a_thin_export_imports_to_the_same_curves_and_schedule(tmp_path):
                 w = min(1.0, max(0.0, (u - 100) / 200))
                 vals = {"success_rate": (u * (seed + 3)) % 7 / 7, "samples": 1024.0 * u, "loss/value": 1.0 / u,
                         "log/Episode_Group/task": float(u + seed), "reward/exploration": 0.1 * seed,
-                        "weight/task": 0.1 + 0.65 * w, "weight/exploration": 0.75 - 0.74 * w}
+                        "weight/task": 0.1 + 0.65 * w, "weight/exploration": 0.75 - 0.74 * w,
+                        "loss/adv_std/task": 2.0 / u}
                 s.record_update(rid, u, vals, samples=1024 * u, samples_per_s=1.0, train_seconds=float(u))
             s.finish_run(rid)
     exp = runner.invoke(app, ["db", "export", "--db", str(full), "--csv", str(tmp_path / "thin"), "--for-reports"])
     assert exp.exit_code == 0, exp.output
-    thin_rows = len(pd.read_csv(tmp_path / "thin" / "metrics.csv"))
-    assert thin_rows < 0.5 * 2 * 500 * 7 and "loss/value" not in set(pd.read_csv(tmp_path / "thin" / "metrics.csv")["name"])
+    thin = pd.read_csv(tmp_path / "thin" / "metrics.csv")
+    assert len(thin) < 0.6 * 2 * 500 * 8 and "loss/value" not in set(thin["name"])
+    assert (thin["name"] == "success_rate").sum() < 0.5 * 2 * 500  # curve metrics thinned
+    assert (thin["name"] == "loss/adv_std/task").sum() == 2 * 500  # every head spread is kept (head_say.py)
     imp = runner.invoke(app, ["db", "import", "--csv", str(tmp_path / "thin"), "--db", str(tmp_path / "thin.sqlite")])
     assert imp.exit_code == 0, imp.output
     for name in ("curves", "schedule"):
