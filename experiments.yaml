@@ -321,6 +321,22 @@ ablations:
       profiles.cpu.updates: 1200
       profiles.cpu.std_range: [0.1, 0.2]
       tasks.chair_transport.contact_sharp_std: 0.1
+  chair-sharp-matched-mix:
+    # chair-sharp-contact with multi-critic weights that match the share each group has in PPO's
+    # update at exploration-led weights: measured from the heads' advantage spreads (run 56,
+    # reports/diagnostics/head_say.py), a raw mix gives task ~0.5, exploration ~0.05, regularisation
+    # ~0.45 after update 400, and PPO+WS with that mix delivered 48 % (run 51). The handover to the
+    # paper's final weights then changes little of the update, as PPO+WS's does (tuning.md, twelfth
+    # pass). Not yet run.
+    method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
+    tasks: [chair_transport]
+    description: "chair-sharp-contact, initial weights task 0.5, exploration 0.1, regularisation 0.4"
+    set:
+      weights.initial: {task: 0.5, exploration: 0.1, regularisation: 0.4}
+      weights.window: [0.125, 0.375]
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      tasks.chair_transport.contact_sharp_std: 0.1
   exploration-first:
     method: mc+ws
     description: "diagnostic, not the paper's method: exploration leads (0.75) and hands over to the task (0.1 -> 0.75) in the window"
