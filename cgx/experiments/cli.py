@@ -171,6 +171,7 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
         with SweepProgress(db_path, info) as prog:
             results = execute(todo, db_path, executor=executor, jobs=jobs, no_eval=no_eval,
                               folder=runs_root / ".submitit", slurm=slurm, poll=prog.poll, deadline=deadline)
+    signalled = any(r.get("stopped_by") == "SIGTERM" for r in results)
     later = [r for r in results if r["status"] in ("stopped", "not started")]  # --time-limit: the next run's
     failed = [r for r in results if r["status"] not in ("finished", "busy", "stopped", "not started")]
     busy = [r for r in results if r["status"] == "busy"]  # being trained by another process right now
@@ -189,12 +190,15 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
         for r in busy:
             console.print(f"{r['key']}: running in another process, left to it", highlight=False, soft_wrap=True)
         if later:
-            console.print(f"time limit: {summary['stopped']} stopped at a checkpoint, {summary['not_started']} not "
-                          "started; the same `cgx run` resumes them", style="yellow", highlight=False, soft_wrap=True)
+            console.print(f"{'SIGTERM' if signalled else 'time limit'}: {summary['stopped']} stopped at a checkpoint, "
+                          f"{summary['not_started']} not started; the same `cgx run` resumes them", style="yellow",
+                          highlight=False, soft_wrap=True)
         for r in failed:
             console.print(f"[red]{r['key']}[/]: {r['status']}: {escape(str(r['error']))}", highlight=False, soft_wrap=True)
     if failed:
         raise typer.Exit(1)
+    if signalled:
+        raise typer.Exit(143)  # 128 + SIGTERM, as a killed process would report, but every run is resumable
 
 
 @user_errors
@@ -415,7 +419,8 @@ def register(app: typer.Typer) -> None:
                                                  "a bare number is minutes): a run training past it saves a "
                                                  "checkpoint after its update and stops, runs not started stay so "
                                                  "(evaluations under way finish); the same `cgx run` resumes. "
-                                                 "Exit code 0."),
+                                                 "Exit code 0. A SIGTERM (kill PID) stops the sweep the same "
+                                                 "way at once, exit code 143."),
         as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
     ) -> None:
         """Train (and evaluate) every (task, method/ablation, variant, seed); resumable, into the store.

@@ -79,6 +79,8 @@ def run_one(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: d
     (``time.time()`` seconds, ``cgx run --time-limit``): a run not started by then is left as it is
     (status "not started"), and one training past it checkpoints and stops (status "stopped"; the
     store row stays running, shown as interrupted, to resume); an evaluation already begun finishes.
+    A SIGTERM (:mod:`cgx.experiments.stop`) acts as a deadline that has just passed. The result's
+    ``stopped_by`` says which ("time limit" or "SIGTERM") for a stopped or not-started run.
     """
     from cgx.errors import CgxError
     from cgx.experiments.store import Store
@@ -89,8 +91,14 @@ def run_one(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: d
     if "torch_threads" in prof:
         _set_thread_env(int(prof["torch_threads"]))
     out: dict[str, Any] = {"key": spec.key, "run_id": spec.run_id, "status": "failed", "error": None}
+    from cgx.experiments import stop as stop_flag
+
+    if stop_flag.requested():
+        return out | {"status": "not started", "stopped_by": "SIGTERM",
+                      "error": "a SIGTERM stopped the sweep before it started"}
     if deadline is not None and time.time() >= deadline:
-        return out | {"status": "not started", "error": "the time limit passed before it started"}
+        return out | {"status": "not started", "stopped_by": "time limit",
+                      "error": "the time limit passed before it started"}
     try:
         with run_lock(spec.run_dir):  # training, evaluation and the final status: one process at a time
             result = train(spec, db_path, lock=False, deadline=deadline)
@@ -113,7 +121,7 @@ def run_one(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: d
     except TimeLimitReached as err:
         with Store(db_path) as store, store.write():
             store.db["runs"].update(spec.run_id, {"error": str(err)})  # status stays running: interrupted
-        out.update(status="stopped", error=str(err))
+        out.update(status="stopped", stopped_by=err.by, error=str(err))
     except KeyboardInterrupt:
         _mark_failed(db_path, spec.run_id, "interrupted (KeyboardInterrupt); re-run to resume")
         raise
@@ -140,8 +148,12 @@ def _mark_failed(db_path: str, run_id: int | None, msg: str) -> None:
         store.fail_run(run_id, msg)
 
 
-def _worker_init(threads: int) -> None:
+def _worker_init(threads: int, stop_event: Any = None) -> None:
     _set_thread_env(threads)
+    if stop_event is not None:
+        from cgx.experiments.stop import install_in_worker
+
+        install_in_worker(stop_event)
 
 
 def execute(specs: list[RunSpec], db_path: str | Path, *, executor: str = "local", jobs: int = 1,
@@ -190,12 +202,15 @@ def _run_inline(payloads, db_path, no_eval, eval_kwargs, poll, poll_interval, de
             except Exception:  # noqa: BLE001 - a display glitch must not stop training
                 pass
 
+    from cgx.experiments.stop import stop_on_sigterm
+
     thread = None
     if poll:
         thread = threading.Thread(target=ticker, daemon=True)
         thread.start()
     try:
-        results = [run_one(p, db_path, no_eval, eval_kwargs, deadline) for p in payloads]
+        with stop_on_sigterm():
+            results = [run_one(p, db_path, no_eval, eval_kwargs, deadline) for p in payloads]
     finally:
         stop.set()
         if thread:
@@ -211,10 +226,14 @@ def _run_pool(payloads, db_path, jobs, threads, no_eval, eval_kwargs, poll, poll
     is a parameter for the tests."""
     import multiprocessing as mp
 
+    from cgx.experiments.stop import stop_on_sigterm
+
     results: list[dict] = []
     ctx = mp.get_context("spawn")  # a clean interpreter: no forked torch thread pools or locks
-    with ProcessPoolExecutor(max_workers=min(jobs, len(payloads)), mp_context=ctx,
-                             initializer=_worker_init, initargs=(threads,)) as pool:
+    stop_event = ctx.Event()  # SIGTERM to this process sets it; the workers' runs stop at their next update
+    with stop_on_sigterm(stop_event), ProcessPoolExecutor(
+            max_workers=min(jobs, len(payloads)), mp_context=ctx, initializer=_worker_init,
+            initargs=(threads, stop_event)) as pool:
         of = {pool.submit(worker or run_one, p, db_path, no_eval, eval_kwargs, deadline): p for p in payloads}
         pending = set(of)
         while pending:

@@ -325,13 +325,20 @@ class _Recorder:
     def save(self, path: str | None = None, infos: dict | None = None) -> None:
         update = self.runner.current_learning_iteration + 1
         total = self.spec.total_updates
-        stop = self.deadline is not None and update < total and time.time() >= self.deadline
-        if update != self.last_saved and (stop or update % self.save_interval == 0 or update >= total):
+        from cgx.experiments import stop as stop_flag
+
+        why = None
+        if update < total:
+            if stop_flag.requested():
+                why = "by SIGTERM"
+            elif self.deadline is not None and time.time() >= self.deadline:
+                why = "at the time limit"
+        if update != self.last_saved and (why or update % self.save_interval == 0 or update >= total):
             self._save(update)
-        if stop:
-            print(f"# {now()} time limit: stopped after update {update} (checkpoint saved)", flush=True)
-            raise TimeLimitReached(f"stopped at the time limit after update {update} (checkpoint saved); "
-                                   "re-run to resume")
+        if why:
+            print(f"# {now()} stopped {why} after update {update} (checkpoint saved)", flush=True)
+            raise TimeLimitReached(f"stopped {why} after update {update} (checkpoint saved); re-run to resume",
+                                   by="SIGTERM" if why == "by SIGTERM" else "time limit")
 
     def _save(self, update: int) -> None:
         saved = self.runner.alg.save()
@@ -345,7 +352,12 @@ class _Recorder:
 
 
 class TimeLimitReached(Exception):
-    """The sweep's ``--time-limit`` passed: the run saved a checkpoint at its last update and stopped."""
+    """The sweep's ``--time-limit`` passed, or a SIGTERM asked it to stop (:mod:`cgx.experiments.stop`):
+    the run saved a checkpoint at its last update and stopped. ``by``: "time limit" or "SIGTERM"."""
+
+    def __init__(self, message: str, by: str = "time limit"):
+        super().__init__(message)
+        self.by = by
 
 
 def train(spec: RunSpec, db_path: str | Path, *, env_factory: Callable | None = None,

@@ -107,6 +107,86 @@ def test_sigkill_mid_sweep_then_rerun_finishes_every_run_exactly_once(tmp_path):
     assert f"resume from update {ckpts[-1]}" in log
 
 
+def test_sigterm_to_a_parallel_sweep_checkpoints_every_run_at_its_update_and_exits_143(tmp_path):
+    """`kill PID` on `cgx run --jobs 2`: the parent's handler tells both pool workers, each run
+    saves a checkpoint at the update it was on (off the save interval) and stops, resumable; the
+    sweep exits 143 and says so. Without the handler SIGTERM kills the parent mid-update and the
+    runs would have no checkpoint at all (the save interval is past the end), and the workers,
+    orphaned, would go on training."""
+    total = 5000
+    cfg = write_config(tmp_path, updates=total, save_interval=10 * total, num_envs=16)
+    db = tmp_path / "results.sqlite"
+    cmd = cgx_cmd(cfg, "run", "--task", "toy_push", "--method", "mc", "--seeds", "2", "--profile", "smoke",
+                  "--jobs", "2")
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=_env(), start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.time() + 180
+        while _updates(db, 0) < 3 or _updates(db, 1) < 3:
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.time() < deadline, "the runs did not reach update 3"
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGTERM)  # the parent only, as `kill PID` does
+        out, err = proc.communicate(timeout=60)
+    finally:  # without the handler the workers outlive their parent: never leave them training
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    assert proc.returncode == 143, err
+    assert "SIGTERM: 2 stopped at a checkpoint, 0 not started" in out
+    with Store(db) as s:
+        runs = s.select_runs()
+    for r in runs:
+        assert r["status"] == "running" and 3 <= r["updates"] < total
+        ckpts = [int(p.stem.split("_")[1]) for p in Path(r["run_dir"]).glob("checkpoints/model_*.pt")]
+        assert ckpts == [r["updates"]]
+        assert "stopped by SIGTERM after update" in (Path(r["run_dir"]) / "train.log").read_text()
+
+
+def test_sigterm_in_a_one_at_a_time_sweep_leaves_the_next_run_unstarted_and_the_same_command_resumes(
+        tmp_path, monkeypatch):
+    """--jobs 1, in this process: the SIGTERM arrives after update 1 of seed 0, which stops there
+    with a checkpoint; seed 1 is not started; the handler is restored afterwards; the same command
+    then finishes both, seed 0 from its checkpoint."""
+    from typer.testing import CliRunner
+
+    import cgx.experiments.train as train_mod
+    from cgx.cli import app
+    from cgx.experiments import checkpoints as ck
+
+    cfg = write_config(tmp_path, updates=4, save_interval=100, num_envs=16)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    before = signal.getsignal(signal.SIGTERM)
+    log = train_mod._Recorder.log
+
+    def log_then_sigterm(self, *args, **kwargs):
+        log(self, *args, **kwargs)
+        if kwargs.get("it", args[0] if args else None) == 0:
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    monkeypatch.setattr(train_mod._Recorder, "log", log_then_sigterm)
+    args = ["-c", str(cfg), "run", "--task", "toy_push", "--method", "ppo", "--seeds", "2", "--profile", "smoke",
+            "--jobs", "1"]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 143, result.output
+    assert "SIGTERM: 1 stopped at a checkpoint, 1 not started" in result.output
+    assert signal.getsignal(signal.SIGTERM) is before
+    with Store(tmp_path / "results.sqlite") as s:
+        first, second = s.select_runs()
+    assert (first["status"], first["updates"], second["status"], second["updates"]) == ("running", 1, "pending", 0)
+    assert list(ck.list_checkpoints(first["run_dir"])) == [1]
+
+    monkeypatch.setattr(train_mod._Recorder, "log", log)
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    with Store(tmp_path / "results.sqlite") as s:
+        runs = s.select_runs()
+    assert [(r["status"], r["updates"]) for r in runs] == [("finished", 4), ("finished", 4)]
+    assert runs[0]["resumed_from"] == 1
+
+
 def test_four_parallel_runs_write_every_row(tmp_path):
     cfg = write_config(tmp_path, updates=6, save_interval=3)
     res = subprocess.run(cgx_cmd(cfg, "run", "--task", "toy_push", "--method", "mc", "--seeds", "4", "--profile",
