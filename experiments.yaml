@@ -337,6 +337,25 @@ ablations:
       profiles.cpu.updates: 1200
       profiles.cpu.std_range: [0.1, 0.2]
       tasks.chair_transport.contact_sharp_std: 0.1
+  chair-sharp-handover-to-mix:
+    # chair-sharp-contact whose handover ends at the mix PPO+WS's update ends at, not at the paper's
+    # final weights. Measured (reports/diagnostics/head_say.py): at exploration-led weights the
+    # multi-critic finds the chair on seeds 0-2 (hook 0.47-0.53 m from its target at updates
+    # 101-200), where a raw mix (PPO, PPO+WS) finds it on seeds 0 and 1 only; after the window, a
+    # raw mix gives task ~0.5, exploration ~0.05, regularisation ~0.45, and PPO+WS with it keeps
+    # the chair and delivers 48-54 % (runs 51, 52), while MC+WS at the paper's final weights (0.75,
+    # 0.01, 0.24) lost the chair on 3 of 4 runs. Starting at that mix instead
+    # (chair-sharp-matched-mix, run 63) never found the chair: hook 3 m off at update 300.
+    method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
+    tasks: [chair_transport]
+    description: "chair-sharp-contact, final weights task 0.5, exploration 0.05, regularisation 0.45"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75, regularisation: 0.15}
+      weights.final: {task: 0.5, exploration: 0.05, regularisation: 0.45}
+      weights.window: [0.125, 0.375]
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      tasks.chair_transport.contact_sharp_std: 0.1
   exploration-first:
     method: mc+ws
     description: "diagnostic, not the paper's method: exploration leads (0.75) and hands over to the task (0.1 -> 0.75) in the window"
