@@ -356,6 +356,23 @@ ablations:
       profiles.cpu.updates: 1200
       profiles.cpu.std_range: [0.1, 0.2]
       tasks.chair_transport.contact_sharp_std: 0.1
+  chair-sharp-no-failure-bootstrap:
+    # chair-sharp-contact with the paper's maths at failures: no multi-critic head bootstraps at a
+    # collision or tipover (the cpu profile bootstraps task and regularisation there, so a failure
+    # costs the task head failure_penalty and not the rest of its stream: tuning.md, second pass,
+    # for boxes at the paper's weights). PPO and PPO+WS always end every stream at a failure, so
+    # this is the one way besides the advantage mix in which MC+WS and PPO+WS differ here. PPO and
+    # PPO+WS are the same runs as at chair-sharp-contact (another config hash, the same numbers).
+    method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
+    tasks: [chair_transport]
+    description: "chair-sharp-contact, no multi-critic head bootstrapped at failures (the paper's maths)"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.125, 0.375]
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      profiles.cpu.terminal_bootstrap_groups: []
+      tasks.chair_transport.contact_sharp_std: 0.1
   exploration-first:
     method: mc+ws
     description: "diagnostic, not the paper's method: exploration leads (0.75) and hands over to the task (0.1 -> 0.75) in the window"
