@@ -19,4 +19,5 @@ cgx report table "${capped[@]}" --stochastic --out "$out/capped-sampled"
 cgx report fig5 "${chair[@]}" --out "$out/chair"
 cgx report table "${chair[@]}" --out "$out/chair"
 cgx report runs "${chair[@]}" --out "$out/chair"
+cgx report stats "${chair[@]}" --out "$out/chair"   # from session 13: three seeds of MC+WS, PPO, PPO+WS
 cgx db export --csv "$out/export" --for-reports --carry --gzip metrics   # --carry: unfinished runs resume on the next machine
