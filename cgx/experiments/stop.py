@@ -55,8 +55,8 @@ def stop_on_sigterm(shared: Any = None) -> Iterator[None]:
     try:
         yield
     finally:
-        if main:
-            signal.signal(signal.SIGTERM, previous)
+        if main:  # None: the previous handler was not installed from Python (a C extension's)
+            signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
         _shared = None
 
 
