@@ -204,6 +204,22 @@ ablations:
       weights.window: [0.125, 0.375]
       profiles.cpu.updates: 1200
       profiles.cpu.std_range: [0.1, 0.2]
+  capped-no-failure-bootstrap:
+    # exploration-led-capped (the box sweep's setting) with no multi-critic head bootstrapped at a
+    # collision or tipover: the paper's maths, as chair-sharp-no-failure-bootstrap is for chairs
+    # (there MC+WS seed 0 went from 7.5 % to 32.0 %, run 65). The cpu profile's bootstrap of task
+    # and regularisation was chosen for boxes at the paper's weights (tuning.md, second pass), not
+    # at these. PPO and PPO+WS train the same numbers as at exploration-led-capped (a scalar critic
+    # has no head to bootstrap; another config hash).
+    method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
+    tasks: [box_push]
+    description: "exploration-led-capped, no multi-critic head bootstrapped at failures (the paper's maths)"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.125, 0.375]
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      profiles.cpu.terminal_bootstrap_groups: []
   exploration-led-capped-long:
     # chairs (reports/tuning.md, fifth pass): exploration-led-capped with the exploration phase four
     # times as long. At updates 150..450 the chair runs' hook got no closer than ~0.5 m to its target

@@ -22,7 +22,9 @@ DB = typer.Option(None, "--db", help="Results store (default: paths.db of the co
 OUT = typer.Option(None, "--out", help="Output folder (default: paths.reports of the config, reports/).")
 TASK = typer.Option([], "--task", help="Only this task (repeatable).")
 METHOD = typer.Option([], "--method", help="Only this method, e.g. mc+ws (repeatable).")
-VARIANT = typer.Option(None, "--variant", help="Only this ablation variant; 'none' is the plain method (repeatable).")
+VARIANT = typer.Option(None, "--variant", help="Only this ablation variant; 'none' is the plain method (repeatable). "
+                       "METHOD=VARIANT takes that method from VARIANT alone, e.g. "
+                       "--variant chair-sharp-no-failure-bootstrap --variant ppo=chair-sharp-contact.")
 PROFILE = typer.Option(None, "--profile", help="Profile of the runs (needed when the store mixes profiles).")
 STOCHASTIC = typer.Option(False, "--stochastic", help="Use the stochastic (sampled-action) evaluation episodes.")
 CHECKPOINT = typer.Option(None, "--checkpoint", help="Evaluation checkpoint (default: each run's last one).")

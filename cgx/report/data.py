@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from cgx.errors import CgxError
-from cgx.report.names import group_key, task_key
+from cgx.report.names import METHOD_ORDER, group_key, task_key
 
 RUN_COLUMNS = ["run_id", "task", "method", "variant", "seed", "profile", "status", "updates",
                "total_updates", "samples", "config_hash"]
@@ -37,7 +37,9 @@ class Selection:
 
     tasks: tuple[str, ...] = ()
     methods: tuple[str, ...] = ()
-    variants: tuple[str, ...] | None = None  # None: every variant; "" (or "none") is the base method
+    # None: every variant; "" (or "none") is the base method; "METHOD=VARIANT" picks that method's
+    # variant alone (e.g. a scalar-critic baseline from the setting whose runs it shares)
+    variants: tuple[str, ...] | None = None
     profile: str | None = None  # None: the only profile in the store (an error if several)
     deterministic: bool = True
     checkpoint: int | None = None  # None: each run's last evaluated checkpoint
@@ -110,8 +112,7 @@ class Store:
         if sel.methods:
             df = df[df["method"].isin(sel.methods)]
         if sel.variants is not None:
-            wanted = {"" if v in ("", "none") else v for v in sel.variants}
-            df = df[df["variant"].isin(wanted)]
+            df = df[variant_mask(df, sel.variants)]
         if need and need in self.tables and not df.empty:
             if need == "episodes":
                 have = self._query(
@@ -184,6 +185,30 @@ class Store:
             params += (prefix + "%",)
         m = self._query(sql, params)
         return m.merge(runs[["run_id", "task", "method", "variant", "seed", "profile", "total_updates"]], on="run_id")
+
+
+def split_variants(variants: tuple[str, ...]) -> tuple[set[str], dict[str, set[str]]]:
+    """``--variant`` values as (variants for every method, {method: its own variants}).
+
+    ``METHOD=VARIANT`` is a method's own choice when METHOD is a method name (a ``--set`` grid's
+    variant names also hold "=", but start with a config key, never with a method)."""
+    every: set[str] = set()
+    own: dict[str, set[str]] = {}
+    for v in variants:
+        method, sep, rest = v.partition("=")
+        if sep and method in METHOD_ORDER:
+            own.setdefault(method, set()).add("" if rest in ("", "none") else rest)
+        else:
+            every.add("" if v in ("", "none") else v)
+    return every, own
+
+
+def variant_mask(df: pd.DataFrame, variants: tuple[str, ...]) -> pd.Series:
+    """Rows whose variant the selection names: a method given its own (``METHOD=VARIANT``) keeps
+    those only; the other methods keep the variants named for everyone (all of them if none is)."""
+    every, own = split_variants(variants)
+    keep = [v in own[m] if m in own else (not every or v in every) for m, v in zip(df["method"], df["variant"])]
+    return pd.Series(keep, index=df.index, dtype=bool)
 
 
 def _available(df: pd.DataFrame) -> str:

@@ -493,11 +493,17 @@ def build_stats(store: Store, sel: Selection, reps: int = 50_000, seed: int = 0,
         rows.append({"kind": "iqm", "method": g[0], "variant": g[1], "label": label(*g), "other": "",
                      "tasks": " ".join(common), "n_runs": int(sum(len(x) for x in s)),
                      "estimate": est, "ci_low": lo, "ci_high": hi})
-    # P(MC+WS > X): the plain MC+WS against every other group (its own ablation variants included);
-    # an ablation's MC+WS against the other methods of the same ablation (one experiment, one setting)
-    pairs = [((PROPOSED, ""), g) for g in groups if (PROPOSED, "") in groups and g != (PROPOSED, "")]
-    pairs += [((PROPOSED, v), g) for (m, v) in groups if m == PROPOSED and v
-              for g in groups if g[1] == v and g[0] != PROPOSED]
+    # P(MC+WS > X): with one group per method the selection is one experiment (e.g. --variant
+    # METHOD=VARIANT), so MC+WS against every other group; otherwise the plain MC+WS against every
+    # other group (its own ablation variants included), and an ablation's MC+WS against the other
+    # methods of the same ablation (one experiment, one setting)
+    proposed_groups = [g for g in groups if g[0] == PROPOSED]
+    if len(proposed_groups) == 1 and len({m for m, _ in groups}) == len(groups):
+        pairs = [(proposed_groups[0], g) for g in groups if g != proposed_groups[0]]
+    else:
+        pairs = [((PROPOSED, ""), g) for g in groups if (PROPOSED, "") in groups and g != (PROPOSED, "")]
+        pairs += [((PROPOSED, v), g) for (m, v) in groups if m == PROPOSED and v
+                  for g in groups if g[1] == v and g[0] != PROPOSED]
     for proposed, g in pairs:
         est, lo, hi = stats.poi_ci(strata(proposed), strata(g), reps=reps, level=level, seed=seed)
         rows.append({"kind": "poi", "method": PROPOSED, "variant": proposed[1], "label": label(*proposed),

@@ -230,6 +230,31 @@ def test_stats_compare_an_ablations_mc_ws_with_the_same_ablations_baselines(tmp_
     assert (poi["estimate"] == 1.0).all()
 
 
+def test_a_method_can_come_from_its_own_variant(tmp_path):
+    """--variant METHOD=VARIANT: a scalar-critic baseline from the setting it shares with the
+    multi-critic ablation, the rest from the ablation; stats then compare MC+WS with every group."""
+    good, mid, bad = [counts(18), counts(19), counts(17)], [counts(12), counts(13), counts(11)], [counts(6), counts(8), counts(7)]
+    spec = {("chair_transport", "mc+ws", "nofb"): good, ("chair_transport", "mc", "nofb"): bad,
+            ("chair_transport", "ppo", "nofb"): mid,  # not wanted: ppo comes from "base"
+            ("chair_transport", "mc+ws", "base"): bad, ("chair_transport", "ppo", "base"): bad,
+            ("chair_transport", "ppo", ""): mid}
+    db = write_sql(tmp_path / "r.sqlite", spec, dishwasher=False, metrics=False)
+    out = tmp_path / "o"
+    report("fig5", db, out, "--variant", "nofb", "--variant", "ppo=base")
+    df = pd.read_csv(out / "fig5.csv")
+    assert list(dict.fromkeys(df["label"])) == ["PPO [base]", "MC [nofb]", "MC+WS [nofb]"]
+    assert df[(df["label"] == "PPO [base]") & (df["outcome"] == "success")]["mean"].item() == pytest.approx(0.35)
+    report("stats", db, out, "--reps", "500", "--variant", "nofb", "--variant", "ppo=base")
+    st = pd.read_csv(out / "stats.csv", keep_default_na=False)
+    poi = st[st["kind"] == "poi"].set_index("other")
+    assert sorted(poi.index) == ["MC [nofb]", "PPO [base]"] and (poi["label"] == "MC+WS [nofb]").all()
+    # a method's own choice alone leaves the other methods at every variant; "none" is the plain run
+    report("fig5", db, out, "--method", "ppo", "--variant", "ppo=none")
+    assert set(pd.read_csv(out / "fig5.csv")["label"]) == {"PPO"}
+    r = runner.invoke(app, ["report", "fig5", "--db", str(db), "--out", str(out), "--method", "mc", "--variant", "mc=base"])
+    assert r.exit_code == 2 and "--variant mc=base" in " ".join(r.stderr.split())
+
+
 def test_stats_leave_out_groups_that_lack_the_shared_task(tmp_path):
     good, bad = [counts(18), counts(19), counts(17)], [counts(6), counts(8), counts(7)]
     spec = {("box_push", "mc+ws", ""): good, ("box_push", "ppo", ""): bad, ("chair_transport", "mc+ws", "sharp"): bad}

@@ -158,6 +158,19 @@ def test_terminal_bootstrap_groups_bootstrap_only_their_heads_at_terminations():
         _build(cfg, env)
 
 
+def test_the_profiles_failure_bootstrap_reaches_multi_critic_heads_only():
+    """profiles.*.terminal_bootstrap_groups changes MC's train config, never PPO's: the scalar-critic
+    runs of a *-no-failure-bootstrap ablation train the same numbers as its base setting's (the
+    reports take them from there with --variant ppo=BASE)."""
+    with_fb, without = _profile(terminal_bootstrap_groups=["task", "regularisation"]), _profile()
+    for method in ("ppo", "ppo+ws"):
+        assert build_train_cfg(method, with_fb) == build_train_cfg(method, without)
+        assert build_train_cfg(method, with_fb)["algorithm"]["terminal_bootstrap_groups"] == []
+    for method in ("mc", "mc+ws", "mc+ws-noexp"):
+        assert build_train_cfg(method, with_fb)["algorithm"]["terminal_bootstrap_groups"] == ["task", "regularisation"]
+        assert build_train_cfg(method, without)["algorithm"]["terminal_bootstrap_groups"] == []
+
+
 def test_actor_output_init_gain_centres_the_first_policy():
     env = make_env(None, 16, seed=0)
     obs = env.get_observations()
