@@ -62,10 +62,15 @@ def test_named_ablations_expand_onto_their_method_and_tasks():
 
 
 def test_every_shipped_ablation_expands_to_a_distinct_run():
-    specs = _plan(methods=["mc+ws"], tasks=["chair_transport"], ablations=list(RAW["ablations"]))
-    assert len(specs) == len(RAW["ablations"])  # each ablation's mc+ws run, no plain one
+    on_chairs = [a for a, ab in RAW["ablations"].items() if "chair_transport" in ab.get("tasks", ["chair_transport"])]
+    box_only = [a for a in RAW["ablations"] if a not in on_chairs]
+    assert "capped-no-failure-bootstrap" in box_only  # a task-limited ablation is planned on its own task
+    specs = _plan(methods=["mc+ws"], tasks=["chair_transport"], ablations=on_chairs)
+    assert len(specs) == len(on_chairs)  # each ablation's mc+ws run, no plain one
     (plain,) = _plan(tasks=["chair_transport"])
     assert len({s.config_hash for s in specs} | {plain.config_hash}) == len(specs) + 1
+    (box,) = _plan(methods=["mc+ws"], tasks=["box_push"], ablations=["capped-no-failure-bootstrap"])
+    assert box.train_cfg["algorithm"]["terminal_bootstrap_groups"] == []
     by = {s.variant: s for s in specs}
     assert by["contacts-5"].config().assets.contacts.count == 5
     assert by["contacts-100"].config().assets.contacts.count == 100
