@@ -6,7 +6,11 @@
 set -euo pipefail
 out="${1:-reports}"
 capped=(--variant exploration-led-capped --task box_push)
-chair=(--variant chair-sharp-contact --task chair_transport)   # the chair sweep's setting
+# The chair sweep's setting from session 14: the multi-critic methods without the failure bootstrap,
+# PPO and PPO+WS from chair-sharp-contact (a scalar critic has no head to bootstrap: the same runs).
+chair=(--variant chair-sharp-no-failure-bootstrap --variant ppo=chair-sharp-contact
+       --variant ppo+ws=chair-sharp-contact --task chair_transport)
+chair_contact=(--variant chair-sharp-contact --task chair_transport)   # sessions 10-13's setting
 cgx report fig5 --out "$out"
 cgx report table --out "$out"
 cgx report stats --out "$out"
@@ -19,5 +23,9 @@ cgx report table "${capped[@]}" --stochastic --out "$out/capped-sampled"
 cgx report fig5 "${chair[@]}" --out "$out/chair"
 cgx report table "${chair[@]}" --out "$out/chair"
 cgx report runs "${chair[@]}" --out "$out/chair"
-cgx report stats "${chair[@]}" --out "$out/chair"   # from session 13: three seeds of MC+WS, PPO, PPO+WS
+cgx report stats "${chair[@]}" --out "$out/chair"
+cgx report fig5 "${chair_contact[@]}" --out "$out/chair-contact"
+cgx report table "${chair_contact[@]}" --out "$out/chair-contact"
+cgx report runs "${chair_contact[@]}" --out "$out/chair-contact"
+cgx report stats "${chair_contact[@]}" --out "$out/chair-contact"
 cgx db export --csv "$out/export" --for-reports --carry --gzip metrics   # --carry: unfinished runs resume on the next machine
