@@ -389,6 +389,21 @@ ablations:
       profiles.cpu.std_range: [0.1, 0.2]
       profiles.cpu.terminal_bootstrap_groups: []
       tasks.chair_transport.contact_sharp_std: 0.1
+  chair-sharp-no-failure-bootstrap-long:
+    # chair-sharp-no-failure-bootstrap trained twice as long, the handover still at updates 150..450:
+    # its seeds' training success was still rising at update 1200 (seed 0: 5 % at 401-600, 16-20 % at
+    # 701-1000, 27-34 % at 1001-1200). 2400 updates is the 60-minute chair budget for one run alone at
+    # 2 threads (run 22: 51.5 min); two side by side at 1 thread take about 100 min each.
+    method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
+    tasks: [chair_transport]
+    description: "chair-sharp-no-failure-bootstrap, 2400 updates (window updates 150..450)"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.0625, 0.1875]
+      profiles.cpu.updates: 2400
+      profiles.cpu.std_range: [0.1, 0.2]
+      profiles.cpu.terminal_bootstrap_groups: []
+      tasks.chair_transport.contact_sharp_std: 0.1
   exploration-first:
     method: mc+ws
     description: "diagnostic, not the paper's method: exploration leads (0.75) and hands over to the task (0.1 -> 0.75) in the window"
