@@ -52,6 +52,7 @@ tasks:
   #                      the object's far side from the goal: pushing straight ahead is progress)
   #   contact_sharp_std  null (the exploration kernel exp(-d / 0.5)) or a length s: the mean of that
   #                      and exp(-d / s), which peaks on the candidates instead of their centre
+  #   object_speed_cap   null (the velocity term pays up to 1 m/s) or a speed: where it stops paying
   box_push:
     sets: [boxes]
     episode_length_s: 20.0
@@ -404,6 +405,23 @@ ablations:
       profiles.cpu.std_range: [0.1, 0.2]
       profiles.cpu.terminal_bootstrap_groups: []
       tasks.chair_transport.contact_sharp_std: 0.1
+  chair-sharp-no-failure-bootstrap-slow:
+    # chair-sharp-no-failure-bootstrap with the velocity term paying up to 0.3 m/s, not 1 m/s. At its
+    # checkpoint 1200 (tuning.md, fifteenth pass, reports/diagnostics/tilt.py) the chair peaks at
+    # 1.6 m/s in every outcome and the tipovers come at 2.2 s, the chair still at 1.07 m/s and
+    # leaning away from the robot (pushed over): a shove the velocity term pays for. 0.3 m/s is
+    # about the mean speed of the pushes that succeed (displacement / completion time: 0.26 m/s).
+    method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
+    tasks: [chair_transport]
+    description: "chair-sharp-no-failure-bootstrap, velocity term capped at 0.3 m/s"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.125, 0.375]
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      profiles.cpu.terminal_bootstrap_groups: []
+      tasks.chair_transport.contact_sharp_std: 0.1
+      tasks.chair_transport.object_speed_cap: 0.3
   exploration-first:
     method: mc+ws
     description: "diagnostic, not the paper's method: exploration leads (0.75) and hands over to the task (0.1 -> 0.75) in the window"

@@ -163,6 +163,9 @@ class TaskConfig:
     """Exploration kernel: None, exp(-d / 0.5) (the task file's); a length (m), the mean of that and
     exp(-d / contact_sharp_std), so that the candidates themselves, not their centre, are where the
     reward peaks (see cgx.sim.mdp.rewards.ee_contact_tracking)."""
+    object_speed_cap: float | None = None
+    """Speed (m/s) above which the object velocity term stops paying (None: the task file's 1.0).
+    The paper does not give the clip; a lower one stops paying for shoving the object fast."""
 
 
 @dataclass
@@ -445,6 +448,9 @@ def _validate(cfg: Config) -> None:
         if t.contact_sharp_std is not None:
             _check(t.contact_sharp_std > 0, f, f"tasks.{name}.contact_sharp_std", t.contact_sharp_std,
                    "must be a positive length in m (or null)")
+        if t.object_speed_cap is not None:
+            _check(t.object_speed_cap > 0, f, f"tasks.{name}.object_speed_cap", t.object_speed_cap,
+                   "must be a positive speed in m/s (or null)")
     c = cfg.assets.contacts
     _check(c.count >= 1, f, "assets.contacts.count", c.count, "must be at least 1")
     for sname in ("boxes", "chairs_procedural", "chairs_ikea_style", "dishwasher"):

@@ -200,6 +200,9 @@ def test_an_unset_added_profile_key_keeps_the_hash_and_a_set_one_changes_it():
     assert "contact_sharp_std" not in plain.identity()["task_cfg"]  # a task key added later, the same way
     (sharp,) = _plan(grid=["tasks.box_push.contact_sharp_std=0.1"])
     assert sharp.identity()["task_cfg"]["contact_sharp_std"] == 0.1 and sharp.config_hash != plain.config_hash
+    assert "object_speed_cap" not in plain.identity()["task_cfg"]
+    (capped,) = _plan(grid=["tasks.box_push.object_speed_cap=0.3"])
+    assert capped.identity()["task_cfg"]["object_speed_cap"] == 0.3 and capped.config_hash != plain.config_hash
     assert "std_schedule" not in plain.identity()["profile_cfg"]
     spec = {"kind": "linear", "from": 0.2, "to": 0.05, "start": 0.5, "end": 0.9, "unit": "fraction"}
     raw = dict(RAW, ablations={"anneal": {"method": "mc+ws", "set": {"profiles.smoke.std_schedule": spec}}})

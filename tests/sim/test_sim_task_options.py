@@ -77,11 +77,31 @@ def test_contact_sharp_std_reaches_the_exploration_term_of_a_live_env(sim_assets
     env.close()
 
 
+def test_object_speed_cap_clips_the_velocity_term_of_a_live_env(sim_assets):
+    from cgx.sim.tasks import make_env
+
+    cfg, root = sim_assets
+    env = make_env("chair_transport", _with(cfg, "chair_transport", object_speed_cap=0.3), 4, 0, assets_root=root)
+    term = next(t for t in env.spec.rewards if t.name == "object_velocity_to_goal")
+    assert term.params == {"max_speed": 0.3}
+    env.step(torch.zeros(4, 10))
+    names = [t.name for t in env.spec.rewards]
+    err = env.goal_err
+    speed = (env.obj_vel * err).sum(1) / err.norm(dim=1).clamp_min(1e-6)
+    row = env._rewards.rows(env, env.spec.rewards)[names.index("object_velocity_to_goal")]
+    assert np.allclose(row, speed.clamp(-0.3, 0.3).numpy())
+    env.close()
+    plain = make_env("chair_transport", cfg, 4, 0, assets_root=root)
+    assert next(t for t in plain.spec.rewards if t.name == "object_velocity_to_goal").params == {"max_speed": 1.0}
+    plain.close()
+
+
 @pytest.mark.parametrize("key, value, needle", [
     ("failure_penalty", -1.0, "tasks.box_push.failure_penalty"),
     ("robot_start", "nearby", "tasks.box_push.robot_start"),
     ("friction", [0.6, 0.2], "tasks.box_push.friction"),
     ("contact_sharp_std", 0.0, "tasks.box_push.contact_sharp_std"),
+    ("object_speed_cap", -0.5, "tasks.box_push.object_speed_cap"),
 ])
 def test_bad_task_options_name_the_key(key, value, needle):
     raw = read_yaml(default_config_path())
