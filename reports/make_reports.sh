@@ -11,6 +11,7 @@ capped=(--variant exploration-led-capped --task box_push)
 chair=(--variant chair-sharp-no-failure-bootstrap --variant ppo=chair-sharp-contact
        --variant ppo+ws=chair-sharp-contact --task chair_transport)
 chair_contact=(--variant chair-sharp-contact --task chair_transport)   # sessions 10-13's setting
+chair_long=(--variant chair-sharp-no-failure-bootstrap-long --task chair_transport)   # 2400 updates (session 15-)
 cgx report fig5 --out "$out"
 cgx report table --out "$out"
 cgx report stats --out "$out"
@@ -28,4 +29,7 @@ cgx report fig5 "${chair_contact[@]}" --out "$out/chair-contact"
 cgx report table "${chair_contact[@]}" --out "$out/chair-contact"
 cgx report runs "${chair_contact[@]}" --out "$out/chair-contact"
 cgx report stats "${chair_contact[@]}" --out "$out/chair-contact"
+cgx report fig5 "${chair_long[@]}" --out "$out/chair-long"
+cgx report table "${chair_long[@]}" --out "$out/chair-long"
+cgx report runs "${chair_long[@]}" --out "$out/chair-long"
 cgx db export --csv "$out/export" --for-reports --carry --gzip metrics   # --carry: unfinished runs resume on the next machine
