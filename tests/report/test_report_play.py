@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -186,6 +187,13 @@ def test_play_cli_end_to_end(tmp_path):
                          timeout=600)
     assert res.returncode == 0, res.stderr[-3000:]
     assert (tmp_path / "exp2" / "policy.pt").exists()
+    # the benchmark of a trained policy's physics starts from the episodes the checkpoint carries
+    bench = Path(__file__).resolve().parents[2] / "benchmarks" / "policy_physics.py"
+    for extra in (["--threads", "1", "--steps", "2", "--warmup", "0"], ["--stages"], ["--options"]):
+        res = subprocess.run([sys.executable, str(bench), str(run_dir), *extra], env=env, cwd=tmp_path,
+                             capture_output=True, text=True, timeout=600)
+        assert res.returncode == 0, res.stderr[-3000:]
+        assert ("samples/s" in res.stdout) if extra[0] == "--threads" else (" us" in res.stdout)
 
 
 def test_no_gl_backend_is_one_clear_line(tmp_path, monkeypatch):
