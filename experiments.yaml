@@ -53,6 +53,8 @@ tasks:
   #   contact_sharp_std  null (the exploration kernel exp(-d / 0.5)) or a length s: the mean of that
   #                      and exp(-d / s), which peaks on the candidates instead of their centre
   #   object_speed_cap   null (the velocity term pays up to 1 m/s) or a speed: where it stops paying
+  #   substeps           null (4 physics steps of 0.005 s a 0.02 s control step) or another count:
+  #                      2 (0.01 s steps) halves the physics cost, and is another simulation
   box_push:
     sets: [boxes]
     episode_length_s: 20.0

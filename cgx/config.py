@@ -166,6 +166,10 @@ class TaskConfig:
     object_speed_cap: float | None = None
     """Speed (m/s) above which the object velocity term stops paying (None: the task file's 1.0).
     The paper does not give the clip; a lower one stops paying for shoving the object fast."""
+    substeps: int | None = None
+    """Physics steps per 0.02 s control step (None: 4, a 0.005 s time step). The control rate, the
+    episode length in steps and every reward's dt stay as they are; 2 (0.01 s) costs about half the
+    physics (benchmarks/policy_physics.py --options) and is a different simulation."""
 
 
 @dataclass
@@ -451,6 +455,10 @@ def _validate(cfg: Config) -> None:
         if t.object_speed_cap is not None:
             _check(t.object_speed_cap > 0, f, f"tasks.{name}.object_speed_cap", t.object_speed_cap,
                    "must be a positive speed in m/s (or null)")
+        if t.substeps is not None:
+            _check(isinstance(t.substeps, int) and not isinstance(t.substeps, bool) and 1 <= t.substeps <= 20,
+                   f, f"tasks.{name}.substeps", t.substeps,
+                   "must be a whole number of physics steps per control step, 1-20 (or null: 4)")
     c = cfg.assets.contacts
     _check(c.count >= 1, f, "assets.contacts.count", c.count, "must be at least 1")
     for sname in ("boxes", "chairs_procedural", "chairs_ikea_style", "dishwasher"):

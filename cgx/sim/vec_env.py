@@ -3,8 +3,9 @@
 How a control step runs (``step``), and why it is fast on a CPU:
 
 1. The 10-D action is clipped and scaled to actuator controls (:func:`cgx.sim.robot.scale_actions`),
-   written into a preallocated control buffer, the same control for the 4 substeps.
-2. One ``mujoco.rollout`` call per *structure group* steps those envs 4 physics substeps on a
+   written into a preallocated control buffer, the same control for every substep (4 by default;
+   the task option ``substeps``).
+2. One ``mujoco.rollout`` call per *structure group* steps those envs through the substeps on a
    reused thread pool (``Rollout(nthread=...)``, GIL released), reading initial states from and
    writing states and sensor data into preallocated numpy buffers -- contiguous row slices, no
    copies. Envs are laid out so every group of structurally identical models is one contiguous
@@ -87,6 +88,7 @@ class TaskSpec:
     robot_behind_deg: float | None = None  # None: robot anywhere around; else within +-this of the goal's far side
     joint_limit_fraction: bool = False  # record the fraction of arm joints near a limit (dishwasher)
     floor_friction: float = 0.1  # contact friction is the max of the pair: keep the floor's below the object's
+    substeps: int = S.SUBSTEPS  # physics steps per control step; the time step is CONTROL_DT / substeps
 
 
 @dataclass
@@ -121,6 +123,10 @@ class CgxVecEnv(VecEnv):
         self.device = str(device)
         self.cfg = {"task": spec.name, "objects": [o.name for o in objects]}
         self.dt = S.CONTROL_DT
+        self.substeps = int(spec.substeps)
+        if self.substeps < 1:
+            raise ValueError(f"substeps must be >= 1, got {spec.substeps}")
+        self.physics_dt = S.CONTROL_DT / self.substeps
         self.episode_length_s = float(episode_length_s or spec.episode_length_s)
         self.max_episode_length = int(round(self.episode_length_s / self.dt))
         self.gen = torch.Generator().manual_seed(int(seed))
@@ -128,6 +134,8 @@ class CgxVecEnv(VecEnv):
 
         # --- compile one model per object variant; lay envs out by (structure group, variant) ---
         base_models = [S.compile_scene(o.xml_path, params) for o in objects]
+        for m in base_models:
+            m.opt.timestep = self.physics_dt  # before the per-env copies
         infos = [S.scene_info(m) for m in base_models]
         kinds = {i.kind for i in infos}
         if len(kinds) != 1 or len({i.nstate for i in infos}) != 1:
@@ -161,9 +169,9 @@ class CgxVecEnv(VecEnv):
         # --- preallocated buffers (numpy, float64) and torch views of them ---
         self.nstate, self.nu, self.nsens = info.nstate, base_models[0].nu, base_models[0].nsensordata
         self.state = np.zeros((N, self.nstate))
-        self.ctrl = np.zeros((N, S.SUBSTEPS, self.nu))
-        self.state_out = np.zeros((N, S.SUBSTEPS, self.nstate))
-        self.sens_out = np.zeros((N, S.SUBSTEPS, self.nsens))
+        self.ctrl = np.zeros((N, self.substeps, self.nu))
+        self.state_out = np.zeros((N, self.substeps, self.nstate))
+        self.sens_out = np.zeros((N, self.substeps, self.nsens))
         self.state_t = torch.from_numpy(self.state)
         self.ctrl_t = torch.from_numpy(self.ctrl)
         self.default_states = torch.from_numpy(np.stack([S.default_state(base_models[v], params) for v in self.env_variant.tolist()]))
@@ -444,7 +452,7 @@ class CgxVecEnv(VecEnv):
     def _physics(self) -> None:
         for s, e, models, datas in self.groups:
             self.rollout.rollout(models, datas, self.state[s:e], self.ctrl[s:e], control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
-                                 skip_checks=True, nstep=S.SUBSTEPS, initial_warmstart=None,
+                                 skip_checks=True, nstep=self.substeps, initial_warmstart=None,
                                  state=self.state_out[s:e], sensordata=self.sens_out[s:e], chunk_size=None)
 
     def _diverged(self, t0: np.ndarray, st: np.ndarray | None = None) -> np.ndarray:
@@ -456,7 +464,7 @@ class CgxVecEnv(VecEnv):
         with np.errstate(invalid="ignore"):
             ok = np.abs(st[self._qvel_slice]).max(axis=0) < 100.0  # not exploding (False for NaN too)
         ok &= np.isfinite(st.sum(axis=0))  # a NaN/inf anywhere poisons the sum
-        ok &= np.abs(st[0] - (t0 + S.CONTROL_DT)) <= 0.5 * S.PHYSICS_DT  # no instability reset inside
+        ok &= np.abs(st[0] - (t0 + S.CONTROL_DT)) <= 0.5 * self.physics_dt  # no instability reset inside
         return ~ok
 
     # ------------------------------------------------------------------ derived state

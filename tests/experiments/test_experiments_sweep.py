@@ -203,6 +203,9 @@ def test_an_unset_added_profile_key_keeps_the_hash_and_a_set_one_changes_it():
     assert "object_speed_cap" not in plain.identity()["task_cfg"]
     (capped,) = _plan(grid=["tasks.box_push.object_speed_cap=0.3"])
     assert capped.identity()["task_cfg"]["object_speed_cap"] == 0.3 and capped.config_hash != plain.config_hash
+    assert "substeps" not in plain.identity()["task_cfg"]
+    (coarse,) = _plan(grid=["tasks.box_push.substeps=2"])
+    assert coarse.identity()["task_cfg"]["substeps"] == 2 and coarse.config_hash != plain.config_hash
     assert "std_schedule" not in plain.identity()["profile_cfg"]
     spec = {"kind": "linear", "from": 0.2, "to": 0.05, "start": 0.5, "end": 0.9, "unit": "fraction"}
     raw = dict(RAW, ablations={"anneal": {"method": "mc+ws", "set": {"profiles.smoke.std_schedule": spec}}})

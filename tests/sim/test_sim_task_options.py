@@ -96,7 +96,37 @@ def test_object_speed_cap_clips_the_velocity_term_of_a_live_env(sim_assets):
     plain.close()
 
 
+def test_substeps_keep_the_control_rate_and_the_motion(sim_assets):
+    """Two 0.01 s physics steps a control step instead of four of 0.005 s: the same 0.02 s control
+    step, the buffers one substep per physics step, and the same commanded motion within a few %."""
+    from cgx.sim.tasks import make_env
+
+    cfg, root = sim_assets
+    coarse = make_env("box_push", _with(cfg, "box_push", substeps=2), 8, 0, assets_root=root)
+    fine = make_env("box_push", cfg, 8, 0, assets_root=root)
+    assert coarse.substeps == 2 and fine.substeps == S.SUBSTEPS == 4
+    assert coarse.dt == fine.dt == S.CONTROL_DT and coarse.max_episode_length == fine.max_episode_length
+    assert all(m.opt.timestep == pytest.approx(0.01) for m in coarse.models)
+    assert all(m.opt.timestep == pytest.approx(S.PHYSICS_DT) for m in fine.models)
+    assert coarse.ctrl.shape[1] == coarse.state_out.shape[1] == coarse.sens_out.shape[1] == 2
+    act = torch.zeros(8, 10)
+    act[:, 0] = 0.5  # base forward at half the command range, arm at its default pose
+    start = [env.base_pos[:, :2].clone() for env in (coarse, fine)]
+    t0 = coarse.state[:, 0].copy()
+    for _ in range(25):  # 0.5 s
+        coarse.step(act)
+        fine.step(act)
+    assert np.allclose(coarse.state[:, 0] - t0, 25 * S.CONTROL_DT)  # no env reset, no instability reset
+    moved = [float((env.base_pos[:, :2] - s0).norm(dim=1).mean()) for env, s0 in zip((coarse, fine), start)]
+    assert moved[1] > 0.05 and abs(moved[0] - moved[1]) <= 0.05 * moved[1], moved
+    assert coarse.physics_resets_total == 0
+    coarse.close()
+    fine.close()
+
+
 @pytest.mark.parametrize("key, value, needle", [
+    ("substeps", 0, "tasks.box_push.substeps"),
+    ("substeps", 2.5, "tasks.box_push.substeps"),
     ("failure_penalty", -1.0, "tasks.box_push.failure_penalty"),
     ("robot_start", "nearby", "tasks.box_push.robot_start"),
     ("friction", [0.6, 0.2], "tasks.box_push.friction"),

@@ -35,7 +35,8 @@ def apply_task_options(spec, tcfg):
     ``failure_termination`` worth -penalty on the failing step (weight -penalty / dt, as every term
     is scaled by dt); ``robot_start: behind`` starts the robot on the object's far side from the goal;
     ``contact_sharp_std`` adds a sharp exploration kernel to the broad one; ``object_speed_cap``
-    replaces the velocity term's clip (1 m/s in the task files).
+    replaces the velocity term's clip (1 m/s in the task files); ``substeps`` sets the physics steps
+    per control step (the time step is the control dt / substeps).
     Why these are options and not the defaults: reports/tuning.md.
     """
     from cgx.sim import scene as S
@@ -61,6 +62,8 @@ def apply_task_options(spec, tcfg):
         for t in spec.rewards:
             if t.name == "object_velocity_to_goal":
                 t.params = dict(t.params, max_speed=float(tcfg.object_speed_cap))
+    if tcfg.substeps is not None:
+        spec.substeps = int(tcfg.substeps)
     if tcfg.failure_penalty:
         spec.rewards = [*spec.rewards, RewardTerm("failure_termination", R.failure_termination,
                                                   -float(tcfg.failure_penalty) / S.CONTROL_DT, "task")]
