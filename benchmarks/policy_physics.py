@@ -18,7 +18,7 @@ every 2nd env's carried state, timed (best of 3) with the scene's solver setting
 setting changed at a time, and with a 0.01 s time step in 2 substeps instead of 0.005 s in 4 (the
 same 50 Hz control). Each changes the physics, so a setting that pays needs its own runs.
 
-Measured (session 17, run 82 = chair PPO+WS at update 2350, 512 envs, training's state paused): see
+Measured (session 17: run 82, chair PPO+WS at update 2350, 512 envs, the sweep beside it paused): see
 reports/tuning.md, seventeenth pass.
 """
 
