@@ -28,7 +28,9 @@ import argparse
 import time
 
 
-def measure(handle, checkpoint: int | None, threads: int, steps: int, noise: float, warmup: int) -> dict:
+def _carried_env(handle, checkpoint: int | None, threads: int = 1):
+    """(env, policy, checkpoint number, num_envs): the run's env at the episodes in progress that
+    the checkpoint carries, one control step on (so its state and control buffers are filled)."""
     import torch
 
     from cgx.report.playback import load_env_and_policy
@@ -36,10 +38,21 @@ def measure(handle, checkpoint: int | None, threads: int, steps: int, noise: flo
     torch.set_num_threads(threads)
     loaded = torch.load(handle.checkpoint(checkpoint)[1], weights_only=False, map_location="cpu")
     env_state = (loaded.get("loop") or {}).get("env")
-    n = int(env_state["obs"]["policy"].shape[0]) if env_state is not None else 512
+    if env_state is None:
+        raise SystemExit(f"{handle.label}: its checkpoint carries no env state (from before cgx saved it)")
+    n = int(env_state["obs"]["policy"].shape[0])
     env, policy, k = load_env_and_policy(handle, checkpoint, n, handle.seed, {"sim_threads": threads})
-    if env_state is not None:
-        env.load_state_dict(env_state)
+    env.load_state_dict(env_state)
+    with torch.inference_mode():
+        action = policy(env.get_observations())
+    env.step(action)  # outside inference mode: the env updates its own tensors in place later
+    return env, policy, k, n
+
+
+def measure(handle, checkpoint: int | None, threads: int, steps: int, noise: float, warmup: int) -> dict:
+    import torch
+
+    env, policy, k, n = _carried_env(handle, checkpoint, threads)
     gen = torch.Generator().manual_seed(0)
     physics, t_phys = env._physics, [0.0]
 
@@ -70,31 +83,13 @@ def measure(handle, checkpoint: int | None, threads: int, steps: int, noise: flo
             "physics_share": t_phys[0] / dt, "samples_per_s": n * steps / dt}
 
 
-def _carried_env(handle, checkpoint: int | None):
-    import torch
-
-    from cgx.report.playback import load_env_and_policy
-
-    torch.set_num_threads(1)
-    loaded = torch.load(handle.checkpoint(checkpoint)[1], weights_only=False, map_location="cpu")
-    env_state = (loaded.get("loop") or {}).get("env")
-    if env_state is None:
-        raise SystemExit(f"{handle.label}: its checkpoint carries no env state (from before cgx saved it)")
-    n = int(env_state["obs"]["policy"].shape[0])
-    env, policy, _ = load_env_and_policy(handle, checkpoint, n, handle.seed, {"sim_threads": 1})
-    env.load_state_dict(env_state)
-    with torch.inference_mode():
-        env.step(policy(env.get_observations()))  # the env's state and control buffers, one step on
-    return env, n
-
-
 def stages(handle, checkpoint: int | None, every: int = 4) -> None:
     import mujoco
     import numpy as np
 
     from cgx.sim.scene import SUBSTEPS
 
-    env, n = _carried_env(handle, checkpoint)
+    env, _, _, n = _carried_env(handle, checkpoint)
     timers = [t for t in dir(mujoco.mjtTimer) if t.startswith("mjTIMER_")]
     total = dict.fromkeys(timers, 0.0)
     ncon, nefc, niter = [], [], []
@@ -128,7 +123,7 @@ def options(handle, checkpoint: int | None, every: int = 2) -> None:
 
     from cgx.sim.scene import SUBSTEPS
 
-    env, n = _carried_env(handle, checkpoint)
+    env, _, _, n = _carried_env(handle, checkpoint)
     sig, ids = mujoco.mjtState.mjSTATE_FULLPHYSICS, range(0, n, every)
 
     def timed(change, substeps: int = SUBSTEPS) -> float:
