@@ -430,3 +430,34 @@ ablations:
     set:
       method.algorithm.group_schedules.task: {kind: linear, from: 0.1, to: 0.75, start: 0.3333333333333333, end: 0.6666666666666666, unit: fraction}
       method.algorithm.group_schedules.exploration: {kind: linear, from: 0.75, to: 0.01, start: 0.3333333333333333, end: 0.6666666666666666, unit: fraction}
+  paper-schedule-15k:
+    # The paper's weights and window in updates, at CPU size (512 envs, the MLP): task fixed at
+    # 0.75, exploration 0.1 -> 0.01 and regularisation 0.15 -> 0.24 over updates 5000..10000 of
+    # 15000, as the paper trains. The cpu profile's fixes that are not weights stay (init_std 0.3,
+    # actor output gain 0.01, box friction [0.2, 0.6], failure_penalty 1.0, std clamped to
+    # [0.1, 0.2]); no multi-critic head bootstrapped at failures (the paper's maths). At 1200 updates
+    # (handover at 400..800) these weights kept away from the object; this asks whether the paper's
+    # 5000 updates before the handover change that.
+    method: [mc+ws, ppo+ws]
+    tasks: [box_push]
+    description: "the paper's weights and window (updates 5000..10000 of 15000), std clamped to [0.1, 0.2], no failure bootstrap"
+    set:
+      profiles.cpu.updates: 15000
+      profiles.cpu.std_range: [0.1, 0.2]
+      profiles.cpu.terminal_bootstrap_groups: []
+  paper-penalise:
+    # The paper's weights and window (task 0.75; exploration 0.1 -> 0.01 over updates 400..800 of
+    # 1200) with the cpu profile's fixes that are not weights (init_std 0.3, actor output gain 0.01,
+    # box friction [0.2, 0.6], std clamped to [0.1, 0.2]), the same failure handling for every method
+    # (no multi-critic head bootstrapped at failures), and base-object contact penalised instead of
+    # ending the episode: a contact that ends the episode costs the task head its per-step position
+    # reward for the rest of the episode, the likely cause of the keep-away at the paper's weights.
+    # mc is the paper's MC (the initial weights throughout).
+    method: [mc+ws, ppo+ws, mc+ws-noexp, mc, ppo]
+    tasks: [box_push]
+    description: "the paper's weights and window, std clamped to [0.1, 0.2], no failure bootstrap, base contact penalised"
+    set:
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      profiles.cpu.terminal_bootstrap_groups: []
+      tasks.box_push.base_contact: penalise

@@ -170,6 +170,13 @@ class TaskConfig:
     """Physics steps per 0.02 s control step (None: 4, a 0.005 s time step). The control rate, the
     episode length in steps and every reward's dt stay as they are; 2 (0.01 s) costs about half the
     physics (benchmarks/policy_physics.py --options) and is a different simulation."""
+    base_contact: Literal["terminate", "penalise"] | None = None
+    """What base-object contact does (None: ``terminate``, the episode ends as ``collision``).
+    ``penalise``: the episode goes on and every contact step costs ``base_contact_penalty`` in the
+    regularisation group. The outcome is ``collision`` either way, so success stays arm-only."""
+    base_contact_penalty: float | None = None
+    """Regularisation-group reward per base-object contact step under ``penalise``: -penalty (None:
+    1.0, twice the most the task group pays in a step, so pushing with the base never pays)."""
 
 
 @dataclass
@@ -455,6 +462,11 @@ def _validate(cfg: Config) -> None:
         if t.object_speed_cap is not None:
             _check(t.object_speed_cap > 0, f, f"tasks.{name}.object_speed_cap", t.object_speed_cap,
                    "must be a positive speed in m/s (or null)")
+        if t.base_contact_penalty is not None:
+            _check(t.base_contact == "penalise", f, f"tasks.{name}.base_contact_penalty", t.base_contact_penalty,
+                   "only applies with base_contact: penalise")
+            _check(t.base_contact_penalty > 0, f, f"tasks.{name}.base_contact_penalty", t.base_contact_penalty,
+                   "must be positive (it is subtracted on every contact step)")
         if t.substeps is not None:
             _check(isinstance(t.substeps, int) and not isinstance(t.substeps, bool) and 1 <= t.substeps <= 20,
                    f, f"tasks.{name}.substeps", t.substeps,

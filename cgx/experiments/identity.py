@@ -31,7 +31,8 @@ from cgx.errors import CgxError
 EXECUTION_ONLY = ("torch_threads", "sim_threads", "save_interval", "eval_episodes")
 # Profile and task fields added after runs were stored: unset (None), they are left out of the hash,
 # so a finished run keeps its identity.
-ADDED_OPTIONAL = ("std_range", "contact_sharp_std", "std_schedule", "obs_history", "object_speed_cap", "substeps")
+ADDED_OPTIONAL = ("std_range", "contact_sharp_std", "std_schedule", "obs_history", "object_speed_cap", "substeps",
+                  "base_contact", "base_contact_penalty")
 
 
 @dataclass

@@ -77,6 +77,7 @@ class TaskSpec:
     min_displacement: float = 0.2
     max_tilt_deg: float = 35.0
     terminate_on_tipover: bool = True
+    terminate_on_contact: bool = True  # False: base-object contact is penalised, not an episode end
     friction_range: tuple[float, float] = (0.2, 1.5)
     mass_range: tuple[float, float] = (2.0, 4.0)
     base_mass_delta: float = 5.0
@@ -399,7 +400,9 @@ class CgxVecEnv(VecEnv):
         tipover = tilt > self.spec.max_tilt_deg if self.kind == "free" else np.zeros_like(contact)
         nb["collided"] |= contact
         nb["tipped"] |= tipover
-        terminated = (contact | tipover) if self.spec.terminate_on_tipover else contact.copy()
+        terminated = contact.copy() if self.spec.terminate_on_contact else np.zeros_like(contact)
+        if self.spec.terminate_on_tipover:
+            terminated |= tipover
         terminated &= ~bad_np
         time_outs_np = terminations.truncated(ep_len >= self.max_episode_length, terminated, bad_np)
         dones_np = terminated | time_outs_np

@@ -253,6 +253,42 @@ def test_driving_the_base_into_the_box_is_collision(make):
     assert ended[0][0] < 199  # terminated at once, not at the time limit
 
 
+def test_base_contact_penalise_goes_on_costs_regularisation_and_is_still_collision(sim_assets):
+    """``base_contact: penalise``: the drive into the box does not end the episode; each contact step
+    costs the penalty in the regularisation group; the episode still ends as ``collision``."""
+    import copy
+
+    from cgx.sim.tasks import make_env
+
+    cfg, root = sim_assets
+    cfg = copy.deepcopy(cfg)
+    cfg.tasks["box_push"].base_contact, cfg.tasks["box_push"].base_contact_penalty = "penalise", 2.0
+    env = make_env("box_push", cfg, 2, 0, assets_root=root, episode_length_s=3.0)
+    assert not env.spec.terminate_on_contact
+    term = env.term_names.index("base_contact")
+    tucked = [0.0, -1.2, 2.6, 0.0, 0.0, 0.0]
+    env.reset_with(None, goals=torch.tensor([[2.0, 0.0]] * 2), robot_pose=torch.tensor([[-1.2, 0.0, 0.0]] * 2),
+                   object_yaw=torch.zeros(2), arm_q=torch.tensor([tucked] * 2))
+    base = hold(tucked, P.nominal_height)
+    contact_steps, ended = 0, []
+    for t in range(150):
+        a = base(env)
+        a[:, 0] = 0.5
+        _, _, dones, ex = env.step(a)
+        if len(ex["episodes"]["env_ids"]):
+            ended.append((t, ex["episodes"]))
+        c = env.contact.clone()
+        if c.any() and not dones.any():
+            contact_steps += 1
+            terms = env._rewards.rows(env, env.spec.rewards)
+            assert np.allclose(terms[term], c.numpy().astype(float))
+            assert torch.equal(ex["reward_groups"][c, 2] <= -2.0 + 1e-3, torch.ones(int(c.sum()), dtype=torch.bool))
+    assert contact_steps > 5  # the base stayed against the box, and the episodes went on
+    assert ended and ended[0][0] == 149  # the time limit, not the contact, ended them
+    assert first_outcomes(ended, 2) == ["collision", "collision"]
+    env.close()
+
+
 def test_large_push_tips_a_chair(make, sim_assets):
     from cgx.assets.library import load_set
 

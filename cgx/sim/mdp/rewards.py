@@ -74,15 +74,21 @@ def action_limits(env) -> torch.Tensor:
 
 
 def failure_termination(env) -> torch.Tensor:
-    """1 where this step ends the episode as a failure (base-object collision, or tipover where it
-    terminates), else 0. Weight < 0: the termination penalty.
+    """1 where this step ends the episode as a failure (base-object collision where it terminates,
+    or tipover where it terminates), else 0. Weight < 0: the termination penalty.
 
     Why (cgx's, not a paper term): with terminations and a regularisation group that is negative
     every step, ending the episode early is a *gain* for the regularisation critic (no more
     penalties), so without a price on failing, a policy learns to ram the object to end episodes
     (measured: see reports/tuning.md).
     """
-    failed = env.contact.clone()
+    failed = env.contact.clone() if env.spec.terminate_on_contact else torch.zeros_like(env.contact)
     if env.kind == "free" and env.spec.terminate_on_tipover:
         failed |= env.obj_tilt > env.spec.max_tilt_deg
     return failed.to(torch.float64)
+
+
+def base_contact(env) -> torch.Tensor:
+    """1 where the base touched the object in this control step, else 0 (weight < 0: the penalty of
+    ``base_contact: penalise``, under which contact does not end the episode)."""
+    return env.contact.to(torch.float64)

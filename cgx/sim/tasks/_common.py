@@ -36,7 +36,9 @@ def apply_task_options(spec, tcfg):
     is scaled by dt); ``robot_start: behind`` starts the robot on the object's far side from the goal;
     ``contact_sharp_std`` adds a sharp exploration kernel to the broad one; ``object_speed_cap``
     replaces the velocity term's clip (1 m/s in the task files); ``substeps`` sets the physics steps
-    per control step (the time step is the control dt / substeps).
+    per control step (the time step is the control dt / substeps); ``base_contact: penalise`` lets
+    an episode go on after base-object contact and adds the regularisation-group term
+    ``base_contact`` worth -``base_contact_penalty`` (1.0 unset) on every contact step.
     Why these are options and not the defaults: reports/tuning.md.
     """
     from cgx.sim import scene as S
@@ -64,6 +66,11 @@ def apply_task_options(spec, tcfg):
                 t.params = dict(t.params, max_speed=float(tcfg.object_speed_cap))
     if tcfg.substeps is not None:
         spec.substeps = int(tcfg.substeps)
+    if tcfg.base_contact == "penalise":
+        spec.terminate_on_contact = False
+        penalty = 1.0 if tcfg.base_contact_penalty is None else float(tcfg.base_contact_penalty)
+        spec.rewards = [*spec.rewards, RewardTerm("base_contact", R.base_contact, -penalty / S.CONTROL_DT,
+                                                  "regularisation")]
     if tcfg.failure_penalty:
         spec.rewards = [*spec.rewards, RewardTerm("failure_termination", R.failure_termination,
                                                   -float(tcfg.failure_penalty) / S.CONTROL_DT, "task")]
