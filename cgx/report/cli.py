@@ -137,6 +137,31 @@ def stats_cmd(
     run()
 
 
+@report_app.command("course")
+def course_cmd(
+    ctx: typer.Context,
+    run_id: int = typer.Option(..., "--run", help="Run id (see `cgx status`)."),
+    db: Optional[Path] = DB,
+    out: Optional[Path] = OUT,
+    stochastic: bool = STOCHASTIC,
+    bin_updates: int = typer.Option(100, "--bin", min=1, help="Average the training metrics over this many updates."),
+) -> None:
+    """One run's course against updates: the outcome mix of every evaluated checkpoint (`cgx eval --run ID --checkpoint U` adds one), the hook-to-target distance, each head's advantage spread and the group weights, with the schedule's window shaded."""
+    from cgx.console import user_errors
+
+    @user_errors
+    def run() -> None:
+        from cgx.report.course import build_course
+        from cgx.report.data import Store
+
+        db_, out_ = _paths(ctx, db, out)
+        with Store(db_) as store:
+            report = build_course(store, run_id, deterministic=not stochastic, bin_updates=bin_updates)
+        _emit(report, out_)
+
+    run()
+
+
 @report_app.command("schedule")
 def schedule_cmd(
     ctx: typer.Context,

@@ -171,6 +171,15 @@ class Store:
 
     # -- metrics ---------------------------------------------------------------------------
 
+    def metrics_of(self, run_ids, names: list[str]) -> pd.DataFrame:
+        """The named training metrics (run_id, update, name, value) of these runs, by update."""
+        ids = tuple(int(i) for i in run_ids)
+        if not ids or not names or "metrics" not in self.tables:
+            return pd.DataFrame(columns=["run_id", "update", "name", "value"])
+        return self._query(f"SELECT run_id, \"update\", name, value FROM metrics WHERE run_id IN "
+                           f"({','.join('?' * len(ids))}) AND name IN ({','.join('?' * len(names))}) "
+                           f"ORDER BY run_id, \"update\"", (*ids, *names))
+
     def metrics(self, sel: Selection, names: list[str] | None = None, prefix: str | None = None) -> pd.DataFrame:
         """Training metrics of the selected runs (long format), with run columns."""
         runs = self.runs(sel, need="metrics")

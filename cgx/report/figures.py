@@ -251,6 +251,72 @@ def schedule(data: pd.DataFrame, subtitle: str):
 
 
 # ---------------------------------------------------------------------------------------------
+# course: one run's evaluation, hook distance, advantage spreads and weights against updates
+# ---------------------------------------------------------------------------------------------
+
+
+@styled
+def course(data: pd.DataFrame, title: str, subtitle: str, window: tuple[int, int] | None, total_updates: int):
+    """Four panels over the update axis, the schedule's window shaded on each: the evaluated
+    checkpoints' outcome mix (stacked), the hook-to-target distance, each head's advantage spread
+    (log scale) and the group weights."""
+    fig = new_figure(5.6, 6.4)
+    axes = fig.subplots(4, 1, sharex=True, height_ratios=[1.3, 0.9, 0.9, 0.8])
+    series = data["series"]
+    ev = data[series.str.startswith("eval/")]
+    ax = axes[0]
+    if not ev.empty:
+        wide = ev.pivot(index="update", columns="series", values="value").fillna(0.0).sort_index()
+        names = [o for o in OUTCOME_COLOURS if f"eval/{o}" in wide.columns]
+        names += [c[5:] for c in wide.columns if c[5:] not in names]
+        x = wide.index.to_numpy()
+        bottom = np.zeros(len(x))
+        width = 0.6 * (float(np.min(np.diff(x))) if len(x) > 1 else max(total_updates, 1) / 15)
+        for o in names:
+            v = wide[f"eval/{o}"].to_numpy()
+            ax.bar(x, v, width, bottom=bottom, color=OUTCOME_COLOURS.get(o, "#999999"), label=outcome_name(o),
+                   linewidth=0)
+            bottom += v
+        ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
+    else:
+        ax.text(0.5, 0.5, "no evaluated checkpoints", transform=ax.transAxes, ha="center", color="#777777")
+    ax.set_ylim(0, 1)
+    _percent_axis(ax)
+    ax.set_ylabel("evaluation\noutcomes")
+    _heading(ax, title, subtitle)
+
+    def lines(ax, prefix, ylabel, colours=None, log=False):
+        d = data[series.str.startswith(prefix)]
+        for name in dict.fromkeys(d["series"]):
+            s = d[d["series"] == name].sort_values("update")
+            key = name[len(prefix):] if prefix.endswith("/") else name
+            ax.plot(s["update"], s["value"], lw=1.0, color=(colours or {}).get(key, "#333333"),
+                    label=key if prefix.endswith("/") else None)
+        if log and not d.empty and (d["value"] > 0).all():
+            ax.set_yscale("log")
+        ax.set_ylabel(ylabel)
+        if prefix.endswith("/") and not d.empty:
+            ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
+
+    lines(axes[1], "ee_target_distance", "hook to target\n(m)")
+    axes[1].set_ylim(bottom=0)
+    lines(axes[2], "adv_std/", "advantage\nspread", GROUP_COLOURS, log=True)
+    lines(axes[3], "weight/", "group weight", GROUP_COLOURS)
+    for name in dict.fromkeys(data.loc[series.str.startswith("planned/"), "series"]):  # the plan, dashed
+        s = data[data["series"] == name]
+        axes[3].plot(s["update"], s["value"], lw=0.8, ls="--", color=GROUP_COLOURS.get(name[8:], "#555555"))
+    axes[3].set_ylim(-0.02, 1.0)
+    axes[3].set_xlabel("update")
+    axes[3].set_xlim(0, max(total_updates, int(data["update"].max()) if len(data) else 1))
+    for ax in axes:
+        ax.grid(True, axis="both")
+        if window is not None:
+            ax.axvspan(window[0], window[1], color="#EEEEEE", zorder=0, lw=0)
+    fig.tight_layout()
+    return fig
+
+
+# ---------------------------------------------------------------------------------------------
 # Dishwasher: time near the joint limits
 # ---------------------------------------------------------------------------------------------
 

@@ -255,12 +255,14 @@ def thin_for_reports(metrics: pd.DataFrame) -> pd.DataFrame:
     """The rows of a metrics table (run_id, update, name, value) that the reports read: the curve
     metrics at the updates :func:`curve_updates` shows and every ``weight/*`` row (the schedule's
     knots are found across runs), plus every ``loss/adv_std/*`` row (each head's advantage spread,
-    which with the weights gives each group's say in the update: reports/diagnostics/head_say.py).
-    About 16 % of the table for 1200-update chair runs (weights and spreads are most of it),
+    which with the weights gives each group's say in the update: reports/diagnostics/head_say.py)
+    and every ``log/Metrics/ee_target_distance`` row (with those two, what ``cgx report course``
+    bins). About 16 % of the table for 1200-update chair runs (weights and spreads are most of it),
     small enough to commit, and an import of it gives the same curves.csv and schedule.csv as the
     whole table."""
     curve = metrics["name"].isin(curve_metric_names())
-    keep = metrics["name"].str.startswith(("weight/", "loss/adv_std/")).to_numpy().copy()
+    keep = (metrics["name"].str.startswith(("weight/", "loss/adv_std/"))
+            | (metrics["name"] == "log/Metrics/ee_target_distance")).to_numpy().copy()
     for _, idx in metrics[curve].groupby("run_id").groups.items():
         rows = metrics.loc[idx]
         keep[metrics.index.get_indexer(idx[rows["update"].isin(curve_updates(rows["update"].unique()))])] = True

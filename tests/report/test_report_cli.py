@@ -439,13 +439,13 @@ def test_a_thin_export_imports_to_the_same_curves_and_schedule(tmp_path):
                 vals = {"success_rate": (u * (seed + 3)) % 7 / 7, "samples": 1024.0 * u, "loss/value": 1.0 / u,
                         "log/Episode_Group/task": float(u + seed), "reward/exploration": 0.1 * seed,
                         "weight/task": 0.1 + 0.65 * w, "weight/exploration": 0.75 - 0.74 * w,
-                        "loss/adv_std/task": 2.0 / u}
+                        "loss/adv_std/task": 2.0 / u, "log/Metrics/ee_target_distance": 3.0 - u / 250}
                 s.record_update(rid, u, vals, samples=1024 * u, samples_per_s=1.0, train_seconds=float(u))
             s.finish_run(rid)
     exp = runner.invoke(app, ["db", "export", "--db", str(full), "--csv", str(tmp_path / "thin"), "--for-reports"])
     assert exp.exit_code == 0, exp.output
     thin = pd.read_csv(tmp_path / "thin" / "metrics.csv")
-    assert len(thin) < 0.6 * 2 * 500 * 8 and "loss/value" not in set(thin["name"])
+    assert len(thin) < 0.65 * 2 * 500 * 9 and "loss/value" not in set(thin["name"])
     assert (thin["name"] == "success_rate").sum() < 0.5 * 2 * 500  # curve metrics thinned
     assert (thin["name"] == "loss/adv_std/task").sum() == 2 * 500  # every head spread is kept (head_say.py)
     imp = runner.invoke(app, ["db", "import", "--csv", str(tmp_path / "thin"), "--db", str(tmp_path / "thin.sqlite")])
@@ -458,3 +458,9 @@ def test_a_thin_export_imports_to_the_same_curves_and_schedule(tmp_path):
         a = pd.read_csv(tmp_path / "full-out" / f"{name}.csv")
         b = pd.read_csv(tmp_path / "thin-out" / f"{name}.csv")
         assert len(a) >= 8 and a.equals(b), name  # schedule: 4 knots a group
+    for db in ("full", "thin"):  # one run's course bins every update of the metrics it reads
+        res = runner.invoke(app, ["report", "course", "--run", "2", "--db", str(tmp_path / f"{db}.sqlite"),
+                                  "--out", str(tmp_path / f"{db}-course")])
+        assert res.exit_code == 0, res.output
+    a, b = (pd.read_csv(tmp_path / f"{db}-course" / "course.csv") for db in ("full", "thin"))
+    assert (a["series"] == "ee_target_distance").sum() == 5 and a.equals(b)
