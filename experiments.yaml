@@ -134,6 +134,58 @@ paths:
   db: results.sqlite
   reports: reports
 
+# Named report selections: which runs each committed report folder shows (`cgx report all` writes
+# every one into paths.reports/<folder>; `--selection NAME` one). `headline` opens the results page
+# (reports/README.md) and is written to the reports folder itself. `variants` as `cgx report
+# --variant` (METHOD=VARIANT: that method from VARIANT alone); `labels` maps a variant to the short
+# label figures show after the method ("": the method alone, the setting named in the heading).
+selections:
+  headline:
+    description: "box pushing, every method at exploration-led-capped, five seeds"
+    tasks: [box_push]
+    variants: [exploration-led-capped]
+    reports: [fig5, table, runs, stats, schedule]
+    labels: {exploration-led-capped: ""}
+  capped:
+    description: "box pushing at exploration-led-capped (the headline's setting)"
+    tasks: [box_push]
+    variants: [exploration-led-capped]
+    reports: [fig5, stats, runs]
+    labels: {exploration-led-capped: ""}
+  capped-sampled:
+    description: "the same runs, evaluated with sampled actions"
+    tasks: [box_push]
+    variants: [exploration-led-capped]
+    stochastic: true
+    reports: [fig5, table]
+    labels: {exploration-led-capped: ""}
+  chair:
+    # A scalar critic has no head to bootstrap, so PPO and PPO+WS at chair-sharp-contact train the
+    # numbers they would at chair-sharp-no-failure-bootstrap (another config hash, the same runs).
+    description: "chair transport: the multi-critic methods at chair-sharp-no-failure-bootstrap, PPO and PPO+WS from chair-sharp-contact"
+    tasks: [chair_transport]
+    variants: [chair-sharp-no-failure-bootstrap, ppo=chair-sharp-contact, ppo+ws=chair-sharp-contact]
+    reports: [fig5, table, runs, stats]
+    labels: {chair-sharp-no-failure-bootstrap: "", chair-sharp-contact: ""}
+  chair-contact:
+    description: "chair transport at chair-sharp-contact (the multi-critic methods bootstrap task and regularisation at failures)"
+    tasks: [chair_transport]
+    variants: [chair-sharp-contact]
+    reports: [fig5, table, runs, stats]
+    labels: {chair-sharp-contact: ""}
+  chair-long:
+    description: "chair transport at chair-sharp-no-failure-bootstrap-long (2400 updates)"
+    tasks: [chair_transport]
+    variants: [chair-sharp-no-failure-bootstrap-long]
+    reports: [fig5, table, runs]
+    labels: {chair-sharp-no-failure-bootstrap-long: ""}
+  paper-schedule-15k:
+    description: "box pushing, MC+WS at the paper's weights and window in updates (15000): each run's course"
+    tasks: [box_push]
+    variants: [paper-schedule-15k]
+    methods: [mc+ws]
+    reports: [course]
+
 ablations:
   # The paper's own questions, each a variant of a method (a run's identity includes its variant:
   # runs/<task>/<method>/<variant>/seed<k>, and the `variant` column in the store).

@@ -275,6 +275,29 @@ class AblationConfig:
         return [self.method] if isinstance(self.method, str) else list(self.method)
 
 
+SELECTION_REPORTS = ("fig5", "table", "runs", "stats", "curves", "schedule", "dishwasher", "course")
+
+
+@dataclass
+class ReportSelectionConfig:
+    """A named report selection: the runs a set of reports shows, the reports, and their folder.
+
+    ``cgx report all`` writes every selection's reports into ``<out>/<folder>``. ``variants`` are
+    ``--variant`` values (an ablation, ``none`` for the plain method, or ``METHOD=VARIANT`` for one
+    method's own). ``labels`` maps a variant to the short label the figures and tables show after
+    the method (``MC+WS [capped]``); an empty label shows the method alone."""
+
+    tasks: list[str]
+    variants: list[str] = field(default_factory=list)
+    methods: list[str] = field(default_factory=list)
+    stochastic: bool = False
+    reports: list[str] = field(default_factory=lambda: ["fig5", "table", "runs", "stats"])
+    folder: str | None = None
+    """Under the reports folder (None: the selection's name; ``.`` is the reports folder itself)."""
+    labels: dict[str, str] = field(default_factory=dict)
+    description: str = ""
+
+
 @dataclass
 class Config:
     assets: AssetsConfig = field(default_factory=AssetsConfig)
@@ -287,6 +310,7 @@ class Config:
     weights: WeightsConfig = field(default_factory=WeightsConfig)
     paths: PathsConfig = field(default_factory=PathsConfig)
     ablations: dict[str, AblationConfig] = field(default_factory=dict)
+    selections: dict[str, ReportSelectionConfig] = field(default_factory=dict)
     source: str = field(default=DEFAULT_CONFIG, metadata={"internal": True})
 
     def to_dict(self) -> dict[str, Any]:
@@ -443,6 +467,19 @@ def _validate(cfg: Config) -> None:
     for name, ab in cfg.ablations.items():
         _check(isinstance(ab.method, str) or len(ab.method) >= 1, f, f"ablations.{name}.method", ab.method,
                "name a method or a non-empty list of methods")
+    for name, sel in cfg.selections.items():
+        for i, r in enumerate(sel.reports):
+            _check(r in SELECTION_REPORTS, f, f"selections.{name}.reports[{i}]", r,
+                   f"no such report (known: {', '.join(SELECTION_REPORTS)})")
+        for i, t in enumerate(sel.tasks):
+            _check(t in cfg.tasks, f, f"selections.{name}.tasks[{i}]", t, f"no such task (known: {', '.join(cfg.tasks)})")
+        for i, v in enumerate(sel.variants):
+            base = v.partition("=")[2] if v.partition("=")[0] in cfg.methods else v
+            _check(base in ("", "none") or base in cfg.ablations, f, f"selections.{name}.variants[{i}]", v,
+                   "not an ablation of experiments.yaml (or 'none', or METHOD=VARIANT)")
+        folder = sel.folder if sel.folder is not None else name
+        _check(not Path(folder).is_absolute() and ".." not in Path(folder).parts, f, f"selections.{name}.folder",
+               sel.folder, "must be a folder inside the reports folder")
     known_sets = {_yaml_key(x.name) for x in dataclasses.fields(AssetSetsConfig)}
     for name, t in cfg.tasks.items():
         for i, s in enumerate(t.sets):

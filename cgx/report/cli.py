@@ -240,40 +240,68 @@ def all_cmd(
     ctx: typer.Context,
     db: Optional[Path] = DB,
     out: Optional[Path] = OUT,
+    selection: list[str] = typer.Option([], "--selection", help="Only this named selection of experiments.yaml "
+                                        "(repeatable; default: every one)."),
     task: list[str] = TASK,
     method: list[str] = METHOD,
     variant: Optional[list[str]] = VARIANT,
     profile: Optional[str] = PROFILE,
     stochastic: bool = STOCHASTIC,
 ) -> None:
-    """Every report the store has data for; says which were skipped and why."""
-    from cgx.console import err_console, user_errors
+    """Every named report selection of experiments.yaml (`selections:`), each into OUT/<its folder>: the committed reports, rebuilt from the store. With --task/--method/--variant instead: every report the store has data for, for those runs, into OUT. Says which were skipped and why."""
+    from cgx.console import err_console, get_config, user_errors
 
     @user_errors
     def run() -> None:
         from cgx.errors import CgxError
-        from cgx.report import reports
+        from cgx.report import reports, selections
         from cgx.report.data import Store
 
         db_, out_ = _paths(ctx, db, out)
-        sel = _selection(task, method, variant, profile, stochastic, None)
+        cfg = get_config(ctx)
+        adhoc = bool(task or method or variant or stochastic) or not cfg.selections
+        if adhoc and selection:
+            raise CgxError("--selection names a selection of experiments.yaml; it does not combine with "
+                           "--task/--method/--variant/--stochastic")
+        unknown = [s for s in selection if s not in cfg.selections]
+        if unknown:
+            raise CgxError(f"unknown selection {unknown[0]!r} (known: {', '.join(cfg.selections) or 'none defined'}; "
+                           "see experiments.yaml selections:)")
+
+        def warn(text: str) -> None:
+            err_console.print(f"[yellow]{escape(text)}[/]", highlight=False, soft_wrap=True)
+
         made = 0
         with Store(db_) as store:
-            store.runs(sel, need=None)  # an empty store or selection: one clear error, exit 2
-            for name in ("fig5", "table", "runs", "curves", "stats", "dishwasher"):
+            if not adhoc:
+                store.runs(_selection([], [], None, profile, False, None), need=None)  # an empty store: one error
+                for name in selection or list(cfg.selections):
+                    sel_cfg = cfg.selections[name]
+                    for note in selections.missing_groups(store, name, sel_cfg, list(cfg.methods), profile):
+                        warn(f"warning: {note}")
+                    for report, note in selections.build_selection(store, name, sel_cfg, list(cfg.methods), profile):
+                        if report is None:
+                            warn(note)
+                            continue
+                        _emit(report, selections.selection_out(out_, name, sel_cfg))
+                        made += 1
+            else:
+                sel = _selection(task, method, variant, profile, stochastic, None)
+                store.runs(sel, need=None)  # an empty store or selection: one clear error, exit 2
+                for name in ("fig5", "table", "runs", "curves", "stats", "dishwasher"):
+                    try:
+                        report = getattr(reports, f"build_{name}")(store, sel)
+                    except CgxError as err:
+                        warn(f"skipped {name}: {err}")
+                        continue
+                    _emit(report, out_)
+                    made += 1
                 try:
-                    report = getattr(reports, f"build_{name}")(store, sel)
+                    report = reports.build_schedule(store, sel, [], None)
+                    _emit(report, out_)
+                    made += 1
                 except CgxError as err:
-                    err_console.print(f"[yellow]skipped {name}:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
-                    continue
-                _emit(report, out_)
-                made += 1
-            try:
-                report = reports.build_schedule(store, sel, [], None)
-                _emit(report, out_)
-                made += 1
-            except CgxError as err:
-                err_console.print(f"[yellow]skipped schedule:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
+                    warn(f"skipped schedule: {err}")
         if not made:
             raise CgxError(f"{db_}: no report could be made from the selected runs")
 

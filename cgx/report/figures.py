@@ -13,7 +13,7 @@ from typing import Iterator, Sequence
 import numpy as np
 import pandas as pd
 
-from cgx.report.names import OUTCOME_COLOURS, method_colour, outcome_name, task_name
+from cgx.report.names import METHOD_COLOURS, OUTCOME_COLOURS, method_colour, outcome_name, task_name
 
 # A compact, print-oriented style: 8-9 pt text at the final size, light grid, no top/right spines.
 STYLE = {
@@ -352,6 +352,12 @@ def dishwasher(data: pd.DataFrame, subtitle: str):
 # ---------------------------------------------------------------------------------------------
 
 
+def _n_label(ax, y: float, text: str) -> None:
+    """The number of runs behind an interval, just right of the panel."""
+    ax.annotate(text, (1.0, y), xycoords=("axes fraction", "data"), xytext=(3, 0), textcoords="offset points",
+                fontsize=6, color="#555555", va="center", ha="left", annotation_clip=False)
+
+
 @styled
 def stats(iqm_rows: pd.DataFrame, poi_rows: pd.DataFrame, subtitle: str):
     """Top: IQM of success with 95 % CIs per method. Below: P(MC+WS > baseline) with 95 % CIs.
@@ -369,8 +375,10 @@ def stats(iqm_rows: pd.DataFrame, poi_rows: pd.DataFrame, subtitle: str):
     y = np.arange(len(iqm_rows))[::-1]
     colours = [method_colour(m, v, k) for k, (m, v) in enumerate(zip(iqm_rows["method"], iqm_rows["variant"]))]
     for yi, (_, r), c in zip(y, iqm_rows.iterrows(), colours):
-        ax.plot([r["ci_low"], r["ci_high"]], [yi, yi], color=c, lw=5, alpha=0.45, solid_capstyle="butt")
+        if int(r["n_runs"]) > 1:  # one run has no spread to bootstrap: its point alone
+            ax.plot([r["ci_low"], r["ci_high"]], [yi, yi], color=c, lw=5, alpha=0.45, solid_capstyle="butt")
         ax.plot([r["estimate"]], [yi], "|", color=c, ms=10, mew=2)
+        _n_label(ax, yi, f"n={int(r['n_runs'])}")
     ax.set_yticks(y, iqm_rows["label"])
     ax.set_xlim(-0.02, 1.02)
     _percent_axis(ax, "x")
@@ -381,9 +389,14 @@ def stats(iqm_rows: pd.DataFrame, poi_rows: pd.DataFrame, subtitle: str):
     if panels == 2:
         ax = axes[1]
         y = np.arange(len(poi_rows))[::-1]
+        n_of = dict(zip(iqm_rows["label"], iqm_rows["n_runs"]))
+        c = METHOD_COLOURS["mc+ws"]
         for yi, (_, r) in zip(y, poi_rows.iterrows()):
-            ax.plot([r["ci_low"], r["ci_high"]], [yi, yi], color="#0072B2", lw=5, alpha=0.45, solid_capstyle="butt")
-            ax.plot([r["estimate"]], [yi], "|", color="#0072B2", ms=10, mew=2)
+            n_a, n_b = int(n_of.get(r["label"], 0)), int(r["n_runs"])
+            if min(n_a, n_b) > 1:
+                ax.plot([r["ci_low"], r["ci_high"]], [yi, yi], color=c, lw=5, alpha=0.45, solid_capstyle="butt")
+            ax.plot([r["estimate"]], [yi], "|", color=c, ms=10, mew=2)
+            _n_label(ax, yi, f"n={n_a} vs {n_b}")
         ax.axvline(0.5, color="#888888", lw=0.8, ls="--")
         ax.set_yticks(y, [f"{a} > {b}" for a, b in zip(poi_rows["label"], poi_rows["other"])])
         ax.set_xlim(-0.02, 1.02)

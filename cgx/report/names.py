@@ -6,6 +6,9 @@ One place so that fig5, the table and the statistics all show methods in the pap
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+from typing import Iterator, Mapping
+
 from cgx.sim.tasks import OUTCOMES
 
 METHOD_ORDER = ("ppo", "ppo+ws", "mc", "mc+ws", "mc+ws-noexp")
@@ -37,14 +40,17 @@ OUTCOME_COLOURS = {
     "missed_contact": "#E69F00",
     "timeout": "#0072B2",
 }
+# One colour per method in every figure, whatever its variant, and none of them an outcome's colour
+# (Paul Tol's muted scheme minus the hues OUTCOME_COLOURS uses): a bar or line of MC+WS is indigo in
+# fig5's neighbours, the curves, the statistics and the dishwasher figure alike.
 METHOD_COLOURS = {
-    "ppo": "#7F7F7F",
-    "ppo+ws": "#56B4E9",
-    "mc": "#E69F00",
-    "mc+ws": "#0072B2",
-    "mc+ws-noexp": "#CC79A7",
+    "ppo": "#777777",
+    "ppo+ws": "#88CCEE",
+    "mc": "#DDCC77",
+    "mc+ws": "#332288",
+    "mc+ws-noexp": "#AA4499",
 }
-_EXTRA_COLOURS = ("#009E73", "#D55E00", "#F0E442", "#000000", "#882255", "#44AA99")
+_EXTRA_COLOURS = ("#117733", "#882255", "#999933", "#44AA99", "#661100", "#6699CC")  # methods of your own
 
 # Failure modes in the order fig5 and the table show them (the store's outcome precedence).
 FAILURES = tuple(o for o in OUTCOMES if o != "success")
@@ -64,10 +70,29 @@ def outcome_name(outcome: str) -> str:
     return OUTCOME_NAMES.get(outcome, outcome.replace("_", " ").capitalize())
 
 
+# variant -> its short label while a named report selection is drawn (see short_labels)
+_SHORT: dict[str, str] = {}
+
+
+@contextmanager
+def short_labels(labels: Mapping[str, str]) -> Iterator[None]:
+    """Within the block, a variant named in ``labels`` shows as its short label (``""``: the method
+    alone): a report selection's figures say ``MC+WS`` where the setting is named once, above them."""
+    saved = dict(_SHORT)
+    _SHORT.clear()
+    _SHORT.update(labels)
+    try:
+        yield
+    finally:
+        _SHORT.clear()
+        _SHORT.update(saved)
+
+
 def label(method: str, variant: str = "") -> str:
     """The label of a (method, ablation variant) group: ``MC+WS`` or ``MC+WS [rawmix]``."""
     base = method_name(method)
-    return f"{base} [{variant}]" if variant else base
+    shown = _SHORT.get(variant, variant)
+    return f"{base} [{shown}]" if shown else base
 
 
 def group_key(method: str, variant: str = "") -> tuple:
@@ -83,6 +108,8 @@ def task_key(task: str) -> tuple:
 
 
 def method_colour(method: str, variant: str = "", index: int = 0) -> str:
-    if not variant and method in METHOD_COLOURS:
+    """The method's colour (the same for each of its variants); a method cgx does not know gets one
+    of the extra colours by its position ``index`` in the figure."""
+    if method in METHOD_COLOURS:
         return METHOD_COLOURS[method]
     return _EXTRA_COLOURS[index % len(_EXTRA_COLOURS)]

@@ -52,10 +52,11 @@ def write(report: Report, out: str | Path) -> list[Path]:
             return tmp
 
         report.data.to_csv(stage("csv"), index=False)
-        if report.figure is not None:
+        if report.figure is not None:  # no dates or versions in the files: the same data, the same bytes
             with figures.style():
-                report.figure.savefig(stage("png"), format="png")
-                report.figure.savefig(stage("pdf"), format="pdf")
+                report.figure.savefig(stage("png"), format="png", metadata={"Software": None})
+                report.figure.savefig(stage("pdf"), format="pdf",
+                                      metadata={"CreationDate": None, "Creator": None, "Producer": None})
         for ext, text in report.texts.items():
             stage(ext).write_text(text)
         for tmp, final in staged:

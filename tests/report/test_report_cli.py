@@ -333,8 +333,10 @@ def test_mixed_profiles_ask_for_profile(tmp_path):
 
 
 def test_report_all(sql_db, tmp_path):
+    """With a selection of runs given (here every task), `all` makes every report for those runs;
+    without, the named selections of experiments.yaml (test_report_selections.py)."""
     out = tmp_path / "o"
-    report("all", sql_db, out)
+    report("all", sql_db, out, "--task", "box_push", "--task", "chair_transport", "--task", "dishwasher_open")
     for name in ["fig5", "table", "curves", "stats", "dishwasher", "schedule"]:
         assert (out / f"{name}.png").exists()
     assert (out / "runs.md").exists() and (out / "runs.csv").exists()  # a list: no figure
@@ -383,7 +385,7 @@ def test_goals_report_without_runs_is_one_line(tmp_path):
 
 def test_a_skipped_report_names_variants_in_brackets(tmp_path):
     db = write_sql(tmp_path / "r.sqlite", {("box_push", "mc+ws", "exploration-led"): [counts(10)]}, dishwasher=False)
-    r = runner.invoke(app, ["report", "all", "--db", str(db), "--out", str(tmp_path / "o")])
+    r = runner.invoke(app, ["report", "all", "--db", str(db), "--out", str(tmp_path / "o"), "--method", "mc+ws"])
     assert r.exit_code == 0 and "skipped dishwasher" in r.stderr
     assert "mc+ws [exploration-led]" in r.stderr  # text, not rich markup
 

@@ -39,3 +39,14 @@ def test_fig5_draws_no_error_bar_for_a_one_seed_method():
     drawn = [seg for c in fig.axes[0].containers if getattr(c, "errorbar", None) is not None
              for seg in c.errorbar.lines[2][0].get_segments() if len(seg)]
     assert len(drawn) == len(OUTCOMES)  # PPO's five bars, none of MC's
+
+
+def test_method_colours_are_one_per_method_and_never_an_outcome_colour():
+    from cgx.report.names import METHOD_COLOURS, OUTCOME_COLOURS, _EXTRA_COLOURS, method_colour
+
+    outcome = {c.upper() for c in OUTCOME_COLOURS.values()}
+    assert not outcome & {c.upper() for c in (*METHOD_COLOURS.values(), *_EXTRA_COLOURS)}
+    assert len(set(METHOD_COLOURS.values())) == len(METHOD_COLOURS)
+    for m in METHOD_COLOURS:  # a variant keeps its method's colour
+        assert method_colour(m, "", 0) == method_colour(m, "some-ablation", 3) == METHOD_COLOURS[m]
+    assert method_colour("my-method", "", 0) != method_colour("my-method", "", 1)
