@@ -179,6 +179,34 @@ selections:
     variants: [chair-sharp-no-failure-bootstrap-long]
     reports: [fig5, table, runs]
     labels: {chair-sharp-no-failure-bootstrap-long: ""}
+  capped-no-failure-bootstrap:
+    # A scalar critic has no head to bootstrap: PPO and PPO+WS at exploration-led-capped are the runs
+    # they would train here (another config hash, the same numbers).
+    description: "box pushing, exploration-led-capped without a multi-critic head bootstrapped at failures"
+    tasks: [box_push]
+    variants: [capped-no-failure-bootstrap, ppo=exploration-led-capped, ppo+ws=exploration-led-capped]
+    reports: [fig5, table, runs]
+    labels: {capped-no-failure-bootstrap: "", exploration-led-capped: ""}
+  box-symmetric:
+    # The box comparison with the same failure handling for every method (no head bootstrapped at
+    # failures) and the paper's MC: the headline once MC (paper-mc-capped) and MC+WS (no exp.) have
+    # their seeds here.
+    description: "box pushing: no failure bootstrap for any method, the paper's MC, exploration-led weights for the rest"
+    tasks: [box_push]
+    variants: [capped-no-failure-bootstrap, ppo=exploration-led-capped, ppo+ws=exploration-led-capped, mc=paper-mc-capped]
+    reports: [fig5, table, runs, stats]
+    labels: {capped-no-failure-bootstrap: "", exploration-led-capped: "", paper-mc-capped: ""}
+  paper-weights:
+    description: "box pushing, every method at the paper's weights and the cpu profile's 600 updates (no ablation)"
+    tasks: [box_push]
+    variants: [none]
+    reports: [fig5, table, runs]
+  paper-penalise:
+    description: "box pushing at the paper's weights and window, std clamped, no failure bootstrap, base contact penalised"
+    tasks: [box_push]
+    variants: [paper-penalise]
+    reports: [fig5, table, runs, course]
+    labels: {paper-penalise: ""}
   paper-schedule-15k:
     description: "box pushing, MC+WS at the paper's weights and window in updates (15000): each run's course"
     tasks: [box_push]
@@ -513,3 +541,26 @@ ablations:
       profiles.cpu.std_range: [0.1, 0.2]
       profiles.cpu.terminal_bootstrap_groups: []
       tasks.box_push.base_contact: penalise
+  paper-mc-capped:
+    # The paper's MC (its initial weights, task 0.75 / exploration 0.1 / regularisation 0.15, fixed)
+    # with the box comparison's other settings (capped-no-failure-bootstrap: std clamped, 1200
+    # updates, no head bootstrapped at failures): the MC a symmetric comparison shows beside the
+    # exploration-led methods. capped-no-failure-bootstrap's MC (exploration-led weights, fixed) is
+    # the named extra.
+    method: mc
+    tasks: [box_push]
+    description: "the paper's MC (fixed at the paper's initial weights), std clamped to [0.1, 0.2], no failure bootstrap, 1200 updates"
+    set:
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      profiles.cpu.terminal_bootstrap_groups: []
+  paper-mc-chair:
+    # paper-mc-capped on chairs, with the chair comparison's sharp exploration kernel.
+    method: mc
+    tasks: [chair_transport]
+    description: "the paper's MC (fixed at the paper's initial weights) at chair-sharp-no-failure-bootstrap's other settings"
+    set:
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      profiles.cpu.terminal_bootstrap_groups: []
+      tasks.chair_transport.contact_sharp_std: 0.1
