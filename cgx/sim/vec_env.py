@@ -268,6 +268,7 @@ class CgxVecEnv(VecEnv):
         self._rows: dict[str, np.ndarray] = {}
         self.group_weights = torch.tensor(DEFAULT_GROUP_WEIGHTS, dtype=torch.float32)
         self.physics_resets_total = 0
+        self.keep_final_obs = False  # step's extras["final_obs"] (see _final_obs)
         self.obs_history = max(1, int(obs_history or 1))
         self._history: torch.Tensor | None = None  # (N, obs_history, POLICY_OBS_DIM) policy frames, newest first
         self.reset_with(torch.arange(N))
@@ -440,6 +441,8 @@ class CgxVecEnv(VecEnv):
             for name, c in zip(OUTCOMES, counts.tolist()):
                 log[f"Episode_Outcome/{name}"] = float(np.float32(c) / e)  # = the float32 mean of oc == k
         extras["log"] = log
+        if self.keep_final_obs and dones_np.any():
+            extras["final_obs"] = self._final_obs(np.flatnonzero(dones_np))
         if dones_np.any():
             self._reset_with(torch.from_numpy(np.flatnonzero(dones_np)), rows_current=True)
         else:
@@ -673,6 +676,18 @@ class CgxVecEnv(VecEnv):
         self._history = hist
         return TensorDict({"policy": hist.reshape(self.num_envs, -1), "critic": obs["critic"]},
                           batch_size=[self.num_envs])
+
+    def _final_obs(self, ids: np.ndarray) -> dict[str, torch.Tensor]:
+        """The observations the envs ``ids`` end their episode on (before this step's reset), for
+        learners that bootstrap a truncated episode from its last observation (gymnasium's same-step
+        autoreset: ``CgxVectorEnv``'s ``infos["final_obs"]``). Off in training: rsl_rl bootstraps a
+        time-out from the value of the step's own observation, so it needs none."""
+        obs = self._compute_obs()
+        pol = obs["policy"]
+        if self.obs_history > 1 and self._history is not None:
+            pol = torch.cat([pol[:, None], self._history[:, :-1]], dim=1).reshape(self.num_envs, -1)
+        t = torch.from_numpy(ids)
+        return {"env_ids": t, "policy": pol[t], "critic": obs["critic"][t]}
 
     def _compute_obs_terms(self) -> TensorDict:
         """Reference: the observation groups term by term (slow; tests compare it to _compute_obs)."""
