@@ -27,14 +27,13 @@ import torch
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from cgx.config import default_config
 from cgx.sim.tasks import OUTCOMES, make_env
 
 
 def make_vector_env(task: str, num_envs: int, seed: int = 0, config=None, **kwargs: Any) -> "CgxVectorEnv":
     """The gymnasium vector env of ``task`` (``config``: a cgx Config, default the shipped
     experiments.yaml and its built assets); ``kwargs`` go to :class:`CgxVectorEnv`."""
-    from cgx.config import default_config
-
     env = make_env(task, config if config is not None else default_config(), num_envs, seed)
     return CgxVectorEnv(env, **kwargs)
 
