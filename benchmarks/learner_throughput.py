@@ -7,7 +7,10 @@ What is timed: one learning phase on a full rollout, ``compute_returns`` + ``upd
 4 mini-batches), on the same rollout data for both algorithms, alternating stock / multi-critic
 repetitions so that machine noise hits both. Samples/s = num_envs * steps / time. The rollout is
 collected from a synthetic env with the real task's sizes (10 actions; obs dims as given), with
-occasional episode ends so the LSTM's trajectory padding is exercised.
+occasional episode ends so the LSTM's trajectory padding is exercised. Both learners are the
+``cpu`` profile's mc+ws learner at the given sizes: the same actor and critic networks, rollout
+length, epochs, mini-batches and PPO settings; stock PPO gets only the keys its constructor takes,
+so the multi-critic's own settings (heads, schedules, terminal bootstrap) are what the ratio prices.
 
     flock /tmp/cgx-heavy.lock python benchmarks/learner_throughput.py            # MLP and LSTM, 1 and 2 threads
     python benchmarks/learner_throughput.py --networks mlp --threads 1 --reps 3 --json
@@ -17,6 +20,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
+import inspect
 import io
 import json
 import statistics
@@ -29,7 +34,7 @@ from tensordict import TensorDict
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from cgx.config import ProfileConfig  # noqa: E402
+from cgx.config import default_config  # noqa: E402
 from cgx.rl.methods import GROUP_NAMES, build_train_cfg  # noqa: E402
 
 TARGET_RATIO = 0.9
@@ -64,9 +69,13 @@ class SyntheticEnv:
 
 
 def _stock_cfg(cfg: dict) -> dict:
-    alg = dict(cfg["algorithm"])
-    for k in ("multi_critic", "groups", "group_schedules", "total_updates", "advantage_mix", "advantage_std_floor"):
-        alg.pop(k)
+    """``cfg`` for rsl_rl's stock PPO: the algorithm keys its constructor takes, everything else
+    (networks, rollout length, epochs, mini-batches, PPO settings) as the multi-critic has it."""
+    from rsl_rl.algorithms import PPO
+
+    takes = set(inspect.signature(PPO.__init__).parameters) - {"self", "actor", "critic", "storage", "device",
+                                                                   "multi_gpu_cfg"}
+    alg = {k: v for k, v in cfg["algorithm"].items() if k in takes}
     alg["class_name"] = "rsl_rl.algorithms:PPO"
     return dict(cfg, algorithm=alg, obs_groups=dict(cfg["obs_groups"]))
 
@@ -105,8 +114,8 @@ def _time_learn(alg, env: SyntheticEnv, steps: int) -> tuple[float, float]:
 
 def measure(network: str, threads: int, num_envs: int, steps: int, reps: int, policy_dim: int, critic_dim: int) -> dict:
     torch.set_num_threads(threads)
-    profile = ProfileConfig(num_envs=num_envs, num_steps_per_env=steps, updates=15000, network=network,
-                            hidden_dims=[256, 128, 64], rnn_hidden_dim=256)
+    profile = dataclasses.replace(default_config().profiles["cpu"], num_envs=num_envs, num_steps_per_env=steps,
+                                  network=network)
     cfg = build_train_cfg("mc+ws", profile)
     env = SyntheticEnv(num_envs, policy_dim, critic_dim)
     algs = {"stock": _build(_stock_cfg(cfg), env), "multi_critic": _build(cfg, env)}

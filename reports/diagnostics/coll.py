@@ -1,12 +1,12 @@
-"""Anatomy of failures: for a checkpoint, 128 envs, mean action, the state in the last 0.5 s of each episode.
-python coll.py RUN_DIR CHECKPOINT DB"""
+"""Anatomy of failures: for a checkpoint, N envs (default 128), mean action, the state in the last
+0.5 s of each episode. python coll.py RUN_REF CHECKPOINT DB [N]   (RUN_REF: a run id in DB, or a run folder)"""
 import sys, math, torch, numpy as np, statistics as stt
 from collections import Counter, defaultdict
 from cgx.report.playback import open_run, load_env_and_policy
 from cgx.sim.tasks import OUTCOMES
 torch.set_num_threads(2)
 h = open_run(sys.argv[1], sys.argv[3])
-N = 128
+N = int(sys.argv[4]) if len(sys.argv) > 4 else 128
 env, pol, k = load_env_and_policy(h, int(sys.argv[2]), N, 321, {"sim_threads": 2})
 obs = env.get_observations()
 alive = torch.ones(N, dtype=torch.bool); hist = [[] for _ in range(N)]; res = []

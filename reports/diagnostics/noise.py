@@ -4,6 +4,7 @@ In the capped ablations the std sits at 0.2 for the whole run (init 0.3 above th
 where the clamp passes no gradient), so 0.2 is the noise the policy was trained with.
 
     python reports/diagnostics/noise.py RUN_ID_OR_DIR [CKPT] [--std 0 0.05 0.1 0.2 0.3] [--db results.sqlite]
+        [--envs 100]
 """
 import argparse
 from collections import Counter
@@ -19,12 +20,13 @@ ap.add_argument("checkpoint", nargs="?", type=int)
 ap.add_argument("--db", default="results.sqlite")
 ap.add_argument("--episodes", type=int, default=200)
 ap.add_argument("--seed", type=int, default=10000)
+ap.add_argument("--envs", type=int, default=100, help="envs the episodes are spread over")
 ap.add_argument("--std", type=float, nargs="+", default=[0.0, 0.05, 0.1, 0.2, 0.3])
 args = ap.parse_args()
 torch.set_num_threads(1)
 h = open_run(args.run, args.db)
 for s in args.std:
-    env, pol, k = load_env_and_policy(h, args.checkpoint, 100, args.seed, {"sim_threads": 1})
+    env, pol, k = load_env_and_policy(h, args.checkpoint, args.envs, args.seed, {"sim_threads": 1})
     dist = pol.distribution
     trained = dist.std_param.detach().clamp(*dist.std_range)
     if s > 0:
