@@ -62,7 +62,7 @@ def random_rollout(env: Any, steps: int, seed: int = 0, block: int = 10, progres
         "num_actions": env.num_actions,
         "obs_dims": {k: int(v.shape[1]) for k, v in obs.items()},
         "objects": len(env.objects),
-        "structure_groups": len(env.groups),
+        "structure_groups": len(env.physics.groups),
         "max_episode_length": int(env.max_episode_length),
         "reward_group_means": dict(zip(env.group_names, (group_sum / steps).tolist())),
         "outcomes": counts,

@@ -5,11 +5,11 @@ How a control step runs (``step``), and why it is fast on a CPU:
 1. The 10-D action is clipped and scaled to actuator controls (:func:`cgx.sim.robot.scale_actions`),
    written into a preallocated control buffer, the same control for every substep (4 by default;
    the task option ``substeps``).
-2. One ``mujoco.rollout`` call per *structure group* steps those envs through the substeps on a
-   reused thread pool (``Rollout(nthread=...)``, GIL released), reading initial states from and
-   writing states and sensor data into preallocated numpy buffers -- contiguous row slices, no
-   copies. Envs are laid out so every group of structurally identical models is one contiguous
-   slice (models in one rollout call must be structurally identical; MuJoCo does not check).
+2. The physics backend (``cgx.sim.physics``) steps every env through the substeps. Backend
+   ``rollout``: one ``mujoco.rollout`` call per *structure group* on a reused thread pool, reading
+   and writing preallocated numpy buffers (the env's ``state``, ``ctrl``, ``state_out``,
+   ``sens_out`` are the backend's). Envs are laid out here so every group of structurally identical
+   models is one contiguous slice (models in one rollout call must be structurally identical).
 3. Everything else -- kinematics, observations, rewards, terminations, outcomes, resets -- is
    batched over all envs in numpy "rows" (each state component one contiguous row of N values),
    on views of the same buffers: at N = 256 an op costs ~0.4 us in numpy against ~1-3 us in torch,
@@ -31,7 +31,6 @@ bootstraps; the failure is the simulator's, not a terminal state) and is not rep
 
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,7 +39,6 @@ from typing import Any, Callable
 import mujoco
 import numpy as np
 import torch
-from mujoco import rollout as mj_rollout
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
@@ -50,6 +48,7 @@ from cgx.sim.kinematics import (ArmFK, arm_site_yaw_rows, cross_rows, norm_rows,
                                 quat_mul_terms, quat_rotate, quat_rotate_rows, rodrigues_parts_rows, rotate_about,
                                 rotate_about_parts_rows, tilt_deg_rows)
 from cgx.sim.mdp import events, observations, outcomes, rewards_fused, terminations
+from cgx.sim.physics import RolloutPhysics
 from cgx.sim.tasks import GROUP_NAMES, OUTCOMES
 
 DEFAULT_GROUP_WEIGHTS = (0.75, 0.1, 0.15)  # the paper's initial weights (cgx.rl schedules them)
@@ -151,28 +150,16 @@ class CgxVecEnv(VecEnv):
         sigs = sorted({i.signature for i in infos}, key=repr)
         order = sorted(range(len(objects)), key=lambda v: (sigs.index(infos[v].signature), v))
         self.env_variant = torch.tensor(np.repeat(order, counts[order]), dtype=torch.long)
-        self.models = [copy.deepcopy(base_models[v]) for v in self.env_variant.tolist()]
         self._variant_models, self._variant_infos = base_models, infos
-        self.groups: list[tuple[int, int, list, list]] = []
-        nthread = max(1, int(sim_threads))
-        start = 0
-        for sig in sigs:
-            n = int(sum(counts[v] for v in range(len(objects)) if infos[v].signature == sig))
-            if n == 0:
-                continue
-            models = self.models[start:start + n]
-            datas = [mujoco.MjData(models[0]) for _ in range(nthread)]
-            self.groups.append((start, start + n, models, datas))
-            start += n
-        self.rollout = mj_rollout.Rollout(nthread=nthread if nthread > 1 else 0)
-        self.nthread = nthread
-
-        # --- preallocated buffers (numpy, float64) and torch views of them ---
+        self.physics = RolloutPhysics(base_models, self.env_variant.tolist(), [i.signature for i in infos],
+                                      self.substeps, nthread=sim_threads)
+        self.models = self.physics.models
+        # --- the backend's buffers (numpy, float64), and torch views of them ---
         self.nstate, self.nu, self.nsens = info.nstate, base_models[0].nu, base_models[0].nsensordata
-        self.state = np.zeros((N, self.nstate))
-        self.ctrl = np.zeros((N, self.substeps, self.nu))
-        self.state_out = np.zeros((N, self.substeps, self.nstate))
-        self.sens_out = np.zeros((N, self.substeps, self.nsens))
+        if self.physics.nstate != self.nstate:
+            raise ValueError(f"physics state size {self.physics.nstate} != the scene's {self.nstate}")
+        ph = self.physics
+        self.state, self.ctrl, self.state_out, self.sens_out = ph.state, ph.ctrl, ph.state_out, ph.sens_out
         self.state_t = torch.from_numpy(self.state)
         self.ctrl_t = torch.from_numpy(self.ctrl)
         self.default_states = torch.from_numpy(np.stack([S.default_state(base_models[v], params) for v in self.env_variant.tolist()]))
@@ -456,10 +443,7 @@ class CgxVecEnv(VecEnv):
 
     # ------------------------------------------------------------------ physics
     def _physics(self) -> None:
-        for s, e, models, datas in self.groups:
-            self.rollout.rollout(models, datas, self.state[s:e], self.ctrl[s:e], control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
-                                 skip_checks=True, nstep=self.substeps, initial_warmstart=None,
-                                 state=self.state_out[s:e], sensordata=self.sens_out[s:e], chunk_size=None)
+        self.physics.step()
 
     def _diverged(self, t0: np.ndarray, st: np.ndarray | None = None) -> np.ndarray:
         """NaN/inf state, MuJoCo's internal instability reset (time jumps back), or exploding velocity.
@@ -1024,9 +1008,7 @@ class CgxVecEnv(VecEnv):
         return dt
 
     def close(self) -> None:
-        if self.rollout is not None:
-            self.rollout.close()
-            self.rollout = None
+        self.physics.close()
 
 
 class _Rows(dict):

@@ -403,3 +403,18 @@ def test_hook_opening_catches_a_6cm_leg(sim_assets):
     assert 0.06 <= gap <= 0.09
     # reach: shoulder pitch axis to the hook's end, about 1 m
     assert 0.9 <= R.reach() <= 1.1
+
+
+def test_rollout_backend_groups_are_contiguous_runs_of_one_structure(make):
+    """Backend ``rollout``: one mujoco.rollout call per run of structurally identical models (MuJoCo
+    does not check that the models of one call match), together covering every env once."""
+    from cgx.sim import scene as S
+
+    env = make("chair_transport", num_envs=12)
+    groups = env.physics.groups
+    assert [g[0] for g in groups] == [0] + [g[1] for g in groups[:-1]] and groups[-1][1] == env.num_envs
+    sigs = [S.scene_info(m).signature for m in env.physics.models]
+    for s, e, models, datas in groups:
+        assert len({repr(x) for x in sigs[s:e]}) == 1 and models == env.physics.models[s:e]
+    assert len({repr(sigs[g[0]]) for g in groups}) == len(groups)  # a structure is one group, not split
+    assert env.state is env.physics.state and env.ctrl is env.physics.ctrl  # the env works on the backend's buffers
