@@ -865,14 +865,9 @@ class CgxVecEnv(VecEnv):
         return self._obs
 
     def _write_models(self, ids: np.ndarray, friction: np.ndarray, mass: np.ndarray, base_mass: np.ndarray) -> None:
-        """Mass and friction randomisation on the reset envs' own model copies.
-
-        The one per-env loop outside MuJoCo: each env's MjModel is a separate C struct, so the writes
-        cannot be batched. The values are computed for all reset envs at once (the same IEEE products
-        and quotients as per env); the loop only copies each env's rows into numpy views of its model
-        made once (``_init_model_views``: an MjModel attribute access builds a new array each time),
-        one write each for friction, masses and inertias.
-        """
+        """Mass and friction randomisation of the reset envs: the values for all of them at once (the
+        same IEEE products and quotients as per env), written by the backend
+        (``RolloutPhysics.write_object_params``)."""
         s = base_mass / self.base_mass0
         base_m = self.base_mass0 * s  # (n,)
         base_i = self.base_inertia0 * s[:, None]  # (n, 3)
@@ -882,17 +877,11 @@ class CgxVecEnv(VecEnv):
             inertias = np.concatenate([self._obj_body_inertia0_np[ids] * scale[:, None, None], base_i[:, None]], axis=1)
         else:
             masses, inertias = base_m[:, None], base_i[:, None]
-        m_i, i_i = self._model_index
-        views = self._model_views
-        for k, i in enumerate(ids.tolist()):
-            fv, mv, iv, fr_i = views[i]
-            fv[fr_i] = friction[k]
-            mv[m_i] = masses[k]
-            iv[i_i] = inertias[k]
+        self.physics.write_object_params(ids, friction, masses, inertias)
 
     def _init_model_views(self) -> None:
-        """Per env, numpy views of its model's geom friction (sliding column), body masses and body
-        inertias, and the indices ``_write_models`` writes (a slice where they are contiguous)."""
+        """Which model entries the randomisation writes: the mass bodies (the object's and the base)
+        and each env's object geoms (a slice where they are contiguous)."""
         info = self.info
         bodies = list(self.mass_bodies) + [info.base_body] if self.kind == "free" else [info.base_body]
 
@@ -902,11 +891,8 @@ class CgxVecEnv(VecEnv):
                 return slice(idx[0], idx[0] + len(idx))
             return np.asarray(idx)
 
-        self._model_index = (index(bodies), index(bodies))
-        # friction goes on each env's own object geoms: variants differ in their number of parts
-        geoms = [index(i.object_geoms) for i in self._variant_infos]
-        self._model_views = [(m.geom_friction[:, 0], m.body_mass, m.body_inertia, geoms[v])
-                             for m, v in zip(self.models, self.env_variant.tolist())]
+        geoms = [index(i.object_geoms) for i in self._variant_infos]  # variants differ in their parts
+        self.physics.bind_object_params(index(bodies), [geoms[v] for v in self.env_variant.tolist()])
         self._obj_mass_sum0_np = np.asarray(self.obj_mass_sum0)
         self._obj_body_mass0_np = np.stack(self.obj_body_mass0)
         self._obj_body_inertia0_np = np.stack(self.obj_body_inertia0)
@@ -928,15 +914,11 @@ class CgxVecEnv(VecEnv):
         task, objects, number of envs and seed.
         """
         nb = self._np
-        views = self._model_views
-        m_i, i_i = self._model_index
         d: dict[str, Any] = {
             "num_envs": self.num_envs, "nstate": self.nstate, "task": self.spec.name,
             "state": self.state.copy(), "episode_length": self.episode_length_buf.numpy().copy(),
             "contact": self._contact_np.copy(), "buffers": {k: nb[k].copy() for k in self._EPISODE_BUFFERS},
-            "friction": [fv[fr].copy() for fv, _, _, fr in views],
-            "mass": np.stack([mv[m_i] for _, mv, _, _ in views]),
-            "inertia": np.stack([iv[i_i] for _, _, iv, _ in views]),
+            **self.physics.object_params(),
             "generator": self.gen.get_state(), "group_weights": self.group_weights.clone(),
             "physics_resets_total": self.physics_resets_total,
             "yaw_cs": tuple(x.copy() for x in self._yaw_cs_np),
@@ -960,9 +942,7 @@ class CgxVecEnv(VecEnv):
         self._contact_np[:] = d["contact"]
         for k in self._EPISODE_BUFFERS:
             nb[k][:] = d["buffers"][k]
-        m_i, i_i = self._model_index
-        for (fv, mv, iv, fr), f, m, i in zip(self._model_views, d["friction"], d["mass"], d["inertia"]):
-            fv[fr], mv[m_i], iv[i_i] = f, m, i
+        self.physics.load_object_params(d)
         self.gen.set_state(d["generator"])
         self.group_weights = d["group_weights"].clone()
         self.physics_resets_total = int(d["physics_resets_total"])
