@@ -144,7 +144,7 @@ selections:
     description: "box pushing, every method at exploration-led-capped, five seeds"
     tasks: [box_push]
     variants: [exploration-led-capped]
-    reports: [fig5, table, runs, stats, schedule]
+    reports: [fig5, fig5-stacked, table, runs, stats, schedule]
     labels: {exploration-led-capped: ""}
   capped:
     description: "box pushing at exploration-led-capped (the headline's setting)"

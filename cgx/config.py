@@ -275,7 +275,7 @@ class AblationConfig:
         return [self.method] if isinstance(self.method, str) else list(self.method)
 
 
-SELECTION_REPORTS = ("fig5", "table", "runs", "stats", "curves", "schedule", "dishwasher", "course")
+SELECTION_REPORTS = ("fig5", "fig5-stacked", "table", "runs", "stats", "curves", "schedule", "dishwasher", "course")
 
 
 @dataclass

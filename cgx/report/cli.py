@@ -89,8 +89,6 @@ def _store_report(name: str):
 
 
 _DOCS = {
-    "fig5": "Outcome rates (success, missed contact, tipover, timeout; collision where any) per method, "
-            "one panel per task; mean over seeds with the seed std (the paper's Fig. 5).",
     "table": "Success and each failure mode (mean ± std over seeds) and completion time per task and method: "
              "CSV, Markdown and LaTeX (booktabs).",
     "runs": "One row per run (seed): its id, updates, training minutes, every outcome's rate and the other "
@@ -132,6 +130,37 @@ def stats_cmd(
         sel = _selection(task, method, variant, profile, stochastic, checkpoint)
         with Store(db_) as store:
             report = reports.build_stats(store, sel, reps=reps, seed=seed)
+        _emit(report, out_)
+
+    run()
+
+
+@report_app.command("fig5")
+def fig5_cmd(
+    ctx: typer.Context,
+    db: Optional[Path] = DB,
+    out: Optional[Path] = OUT,
+    task: list[str] = TASK,
+    method: list[str] = METHOD,
+    variant: Optional[list[str]] = VARIANT,
+    profile: Optional[str] = PROFILE,
+    stochastic: bool = STOCHASTIC,
+    checkpoint: Optional[int] = CHECKPOINT,
+    stacked: bool = typer.Option(False, "--stacked", help="One bar per method, its outcomes stacked to 100 % "
+                                 "(writes fig5-stacked.*)."),
+) -> None:
+    """Outcome rates (success, missed contact, tipover, timeout; collision where any) per method, one panel per task; mean over seeds with the seed std (the paper's Fig. 5)."""
+    from cgx.console import user_errors
+
+    @user_errors
+    def run() -> None:
+        from cgx.report import reports
+        from cgx.report.data import Store
+
+        db_, out_ = _paths(ctx, db, out)
+        sel = _selection(task, method, variant, profile, stochastic, checkpoint)
+        with Store(db_) as store:
+            report = reports.build_fig5(store, sel, stacked=stacked)
         _emit(report, out_)
 
     run()

@@ -92,15 +92,17 @@ def _std(v: float) -> float:
 
 
 @styled
-def fig5(rates: pd.DataFrame, outcomes: Sequence[str], subtitles: dict[str, str]):
+def fig5(rates: pd.DataFrame, outcomes: Sequence[str], subtitles: dict[str, str], stacked: bool = False):
     """Grouped bars: for each method the mean rate of each outcome over seeds, with the seed std.
+    ``stacked``: one bar per method, its outcomes' means stacked to 100 % (no error bars): the
+    outcome mix at a glance.
 
     ``rates``: long frame with task, label, outcome, mean, std (one row per bar), rows already in
     display order. ``subtitles``: task -> "profile … · N seeds · M episodes/seed".
     """
     tasks = list(dict.fromkeys(rates["task"]))
     n_labels = [rates[rates["task"] == t]["label"].nunique() for t in tasks]
-    per_group = 0.09 * len(outcomes) + 0.1
+    per_group = 0.45 if stacked else 0.09 * len(outcomes) + 0.1
     # <= a two-column page, unless ablation blocks make more groups than fit there readably
     widest = 7.2 if sum(n_labels) <= 10 else 12.0
     # rotated when the labels would meet: many groups, or long labels ("PPO [exploration-led-capped]")
@@ -120,8 +122,15 @@ def fig5(rates: pd.DataFrame, outcomes: Sequence[str], subtitles: dict[str, str]
         d = rates[rates["task"] == task]
         labels = list(dict.fromkeys(d["label"]))
         x = np.arange(len(labels))
+        bottom = np.zeros(len(labels))
         for j, outcome in enumerate(outcomes):
             row = d[d["outcome"] == outcome].set_index("label").reindex(labels)
+            if stacked:
+                v = row["mean"].fillna(0.0).to_numpy()
+                ax.bar(x, v, 0.7, bottom=bottom, color=OUTCOME_COLOURS.get(outcome, "#999999"),
+                       label=outcome_name(outcome), linewidth=0)
+                bottom += v
+                continue
             off = (j - (len(outcomes) - 1) / 2) * bar_w
             ax.bar(x + off, row["mean"], bar_w * 0.9, color=OUTCOME_COLOURS.get(outcome, "#999999"),
                    label=outcome_name(outcome), yerr=[_std(s) for s in row["std"]],
@@ -136,7 +145,7 @@ def fig5(rates: pd.DataFrame, outcomes: Sequence[str], subtitles: dict[str, str]
         letter = f"({chr(ord('a') + i)}) " if len(tasks) > 1 else ""
         _heading(ax, f"{letter}{task_name(task)}", subtitles.get(task, ""))
         if i == 0:
-            ax.set_ylabel("episodes (mean ± std over seeds)")
+            ax.set_ylabel("episodes (mean over seeds)" if stacked else "episodes (mean ± std over seeds)")
     handles, names = axes[0].get_legend_handles_labels()
     fig.legend(handles, names, loc="lower center", ncol=len(outcomes), frameon=False,
                bbox_to_anchor=(0.5, 0.99), handlelength=1.2, columnspacing=1.2)

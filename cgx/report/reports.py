@@ -96,7 +96,9 @@ def _subtitles(ep: pd.DataFrame, sel: Selection) -> dict[str, str]:
 # ---------------------------------------------------------------------------------------------
 
 
-def build_fig5(store: Store, sel: Selection) -> Report:
+def build_fig5(store: Store, sel: Selection, stacked: bool = False) -> Report:
+    """fig5 (``stacked``: ``fig5-stacked``, the outcome mix as one bar per method); the CSV is the
+    same either way."""
     if not sel.tasks:  # the dishwasher has its own report; fig5 is about moving objects
         tasks = sorted(t for t in store.runs(Selection(**{**sel.__dict__}), need="episodes")["task"].unique()
                        if t != DISHWASHER_TASK)
@@ -119,9 +121,9 @@ def build_fig5(store: Store, sel: Selection) -> Report:
     data = _ordered(pd.DataFrame(rows))
     data["profile"] = ep["profile"].iloc[0]
     data = data[["task", "method", "variant", "label", "outcome", "mean", "std", "n_seeds", "episodes_per_seed", "profile"]]
-    fig = figures.fig5(data, outcomes, _subtitles(ep, sel))
+    fig = figures.fig5(data, outcomes, _subtitles(ep, sel), stacked=stacked)
     notes = _missing_tasks(sel, list(ep["task"].unique()))
-    return Report("fig5", data, fig, notes=notes)
+    return Report("fig5-stacked" if stacked else "fig5", data, fig, notes=notes)
 
 
 # ---------------------------------------------------------------------------------------------

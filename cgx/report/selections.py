@@ -64,6 +64,8 @@ def build_selection(store: Store, name: str, sel_cfg, methods: list[str], profil
             try:
                 if report == "schedule":
                     built = reports.build_schedule(store, sel, list(sel_cfg.methods or methods), None)
+                elif report == "fig5-stacked":
+                    built = reports.build_fig5(store, sel, stacked=True)
                 elif report == "course":  # one figure per run the selection holds
                     for rid in store.runs(sel, need="metrics")["run_id"]:
                         one = build_course(store, int(rid), deterministic=sel.deterministic)

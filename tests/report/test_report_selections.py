@@ -15,7 +15,8 @@ from report_synth import write_with_store
 runner = CliRunner()
 
 SELECTIONS = {
-    "headline": {"tasks": ["box_push"], "variants": ["none"], "reports": ["fig5", "table", "runs", "stats", "schedule"]},
+    "headline": {"tasks": ["box_push"], "variants": ["none"],
+                 "reports": ["fig5", "fig5-stacked", "table", "runs", "stats", "schedule"]},
     "raw": {"tasks": ["box_push", "chair_transport"], "variants": ["rawmix", "ppo=none"], "labels": {"rawmix": "raw"},
             "reports": ["fig5", "table"]},
     "sampled": {"tasks": ["chair_transport"], "variants": ["none"], "methods": ["ppo", "mc+ws"], "stochastic": True,
@@ -48,6 +49,9 @@ def test_report_all_writes_each_selection_into_its_folder_with_its_labels(tmp_pa
     assert {"fig5.csv", "table.md", "runs.md", "stats.png", "schedule.csv", "raw/fig5.png", "raw/table.tex"} <= set(files)
     head = pd.read_csv(tmp_path / "out" / "fig5.csv")
     assert set(head["variant"].fillna("")) == {""} and set(head["task"]) == {"box_push"}
+    stacked = pd.read_csv(tmp_path / "out" / "fig5-stacked.csv")  # the same numbers, drawn stacked
+    assert stacked.equals(head) and "fig5-stacked.png" in files
+    assert ((head.groupby("label")["mean"].sum() - 1).abs() < 1e-9).all()  # every outcome: a bar adds to 100 %
     raw = pd.read_csv(tmp_path / "out" / "raw" / "fig5.csv")
     assert set(raw["label"]) == {"MC+WS [raw]", "PPO"}  # the short label; ppo=none from the plain runs
     # the store has no sampled-action episodes: the selection warns per missing group and skips the report
