@@ -137,3 +137,23 @@ def test_benchmarks_policy_physics(run_script, smoke_run):
                                       "cone elliptic", "2 substeps of 2x dt"]
     for _, us, speedup in trials:
         assert float(speedup) == pytest.approx(_num(base.group(1)) / _num(us), rel=0.05, abs=0.01)
+
+
+def test_benchmarks_training_throughput(run_script, box_assets):
+    args = ("--tasks", "box_push", "--envs", 8, "--steps", 4, "--updates", 3, "--threads", 1, "--assets", box_assets)
+    code, out = run_script("benchmarks/training_throughput.py", *args, "--json")
+    assert code == 0
+    (r,) = json.loads(out)
+    samples = 8 * 4
+    assert r["task"] == "box_push" and r["num_envs"] == 8 and r["steps"] == 4
+    # the limit is the sequential one from the env alone and the learner alone; training is what
+    # the runner's own collection and learning times give
+    assert r["limit_sps"] == pytest.approx(1 / (1 / r["sim_sps"] + 1 / r["learn_sps"]))
+    assert r["train_sps"] == pytest.approx(1 / (1 / r["collect_sps"] + 1 / r["learn_sps"]))
+    assert r["train_over_limit"] == pytest.approx(r["train_sps"] / r["limit_sps"])
+    assert 0.05 < r["train_over_limit"] < 1.5 and r["collect_sps"] < 1.5 * r["sim_sps"]  # the policy costs time
+    assert min(r["sim_sps"], r["learn_sps"]) > samples  # at least one rollout's samples a second
+    code, out = run_script("benchmarks/training_throughput.py", *args)
+    head, row = out.splitlines()
+    assert code == 0 and head.split()[:8] == ["task", "N", "sim", "collect", "learn", "limit", "train", "train/limit"]
+    assert row.split()[0] == "box_push" and 0.05 < float(row.split()[-1]) < 1.5
