@@ -564,3 +564,88 @@ ablations:
       profiles.cpu.std_range: [0.1, 0.2]
       profiles.cpu.terminal_bootstrap_groups: []
       tasks.chair_transport.contact_sharp_std: 0.1
+  # The paper's other questions at the comparisons' settings (the chair sweep's
+  # chair-sharp-no-failure-bootstrap, the box comparison's capped-no-failure-bootstrap): each changes
+  # one thing against its base, so a difference is that thing's.
+  chair-contacts-5:
+    method: mc+ws
+    tasks: [chair_transport]
+    description: "chair-sharp-no-failure-bootstrap with 5 contact candidates per object (paper: too few are over-tracked)"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.125, 0.375]
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      profiles.cpu.terminal_bootstrap_groups: []
+      tasks.chair_transport.contact_sharp_std: 0.1
+      assets.contacts.count: 5
+      assets.out: assets/contacts-5
+  chair-contacts-100:
+    method: mc+ws
+    tasks: [chair_transport]
+    description: "chair-sharp-no-failure-bootstrap with 100 contact candidates per object (paper: contact discovery slows on non-convex chairs)"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.125, 0.375]
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      profiles.cpu.terminal_bootstrap_groups: []
+      tasks.chair_transport.contact_sharp_std: 0.1
+      assets.contacts.count: 100
+      assets.out: assets/contacts-100
+  chair-candidates-uniform:
+    method: mc+ws
+    tasks: [chair_transport]
+    description: "chair-sharp-no-failure-bootstrap with candidates sampled uniformly on the surface, not by the grasp-candidate algorithm"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.125, 0.375]
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      profiles.cpu.terminal_bootstrap_groups: []
+      tasks.chair_transport.contact_sharp_std: 0.1
+      assets.contacts.source: uniform
+      assets.out: assets/contacts-uniform
+  box-window-early:
+    method: mc+ws
+    tasks: [box_push]
+    description: "capped-no-failure-bootstrap with the handover at updates 60..240 of 1200 (the base: 150..450)"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.05, 0.2]
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      profiles.cpu.terminal_bootstrap_groups: []
+  box-window-late:
+    method: mc+ws
+    tasks: [box_push]
+    description: "capped-no-failure-bootstrap with the handover at updates 300..600 of 1200 (the base: 150..450)"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.25, 0.5]
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      profiles.cpu.terminal_bootstrap_groups: []
+  box-window-step:
+    method: mc+ws
+    tasks: [box_push]
+    description: "capped-no-failure-bootstrap with the weights switched at once at update 300 (a zero-length window)"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.25, 0.25]
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      profiles.cpu.terminal_bootstrap_groups: []
+  dishwasher-capped:
+    # The dishwasher at the box comparison's settings: exploration-led weights, the std clamped, no
+    # multi-critic head bootstrapped at failures. The paper compares MC+WS with PPO here (arm joints
+    # near their limits: 59 % fewer steps with MC+WS).
+    method: [mc+ws, ppo]
+    tasks: [dishwasher_open]
+    description: "dishwasher opening at capped-no-failure-bootstrap's settings"
+    set:
+      weights.initial: {task: 0.1, exploration: 0.75}
+      weights.window: [0.125, 0.375]
+      profiles.cpu.updates: 1200
+      profiles.cpu.std_range: [0.1, 0.2]
+      profiles.cpu.terminal_bootstrap_groups: []
