@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from cgx.config import ConfigError, read_yaml
@@ -62,7 +63,9 @@ def test_named_ablations_expand_onto_their_method_and_tasks():
 
 
 def test_every_shipped_ablation_expands_to_a_distinct_run():
-    on_chairs = [a for a, ab in RAW["ablations"].items() if "chair_transport" in ab.get("tasks", ["chair_transport"])]
+    with_mcws = {a for a, ab in RAW["ablations"].items() if "mc+ws" in np.atleast_1d(ab["method"]).tolist()}
+    on_chairs = [a for a, ab in RAW["ablations"].items()
+                 if "chair_transport" in ab.get("tasks", ["chair_transport"]) and a in with_mcws]
     box_only = [a for a in RAW["ablations"] if a not in on_chairs]
     assert "capped-no-failure-bootstrap" in box_only  # a task-limited ablation is planned on its own task
     specs = _plan(methods=["mc+ws"], tasks=["chair_transport"], ablations=on_chairs)
@@ -158,7 +161,7 @@ def test_imported_sets_are_known_by_their_manifest(tmp_path):
 
 
 def test_an_ablation_over_several_methods_sets_the_weights_of_each():
-    raw = dict(RAW, ablations={"led": {"method": ["ppo", "mc+ws", "mc+ws-noexp"],
+    raw = dict(RAW, selections={}, ablations={"led": {"method": ["ppo", "mc+ws", "mc+ws-noexp"],
                                        "set": {"weights.initial": {"task": 0.1, "exploration": 0.75},
                                                "weights.window": [0.1, 0.3]}}})
     specs = plan_runs(raw, "experiments.yaml", tasks=["box_push"], methods=None, ablations=["led"], seeds=[0, 1],
@@ -186,7 +189,7 @@ def test_an_ablation_over_several_methods_sets_the_weights_of_each():
         plan_runs(raw, "experiments.yaml", tasks=["box_push"], methods=["ppo+ws"], ablations=["led"], seeds=[0],
                   profile="smoke", grid=[], runs_root="runs")
     with pytest.raises(CgxError, match="unknown method 'sac'"):
-        plan_runs(dict(raw, ablations={"x": {"method": ["mc", "sac"]}}), "experiments.yaml", tasks=["box_push"],
+        plan_runs(dict(raw, selections={}, ablations={"x": {"method": ["mc", "sac"]}}), "experiments.yaml", tasks=["box_push"],
                   methods=None, ablations=["x"], seeds=[0], profile="smoke", grid=[], runs_root="runs")
 
 
@@ -208,7 +211,7 @@ def test_an_unset_added_profile_key_keeps_the_hash_and_a_set_one_changes_it():
     assert coarse.identity()["task_cfg"]["substeps"] == 2 and coarse.config_hash != plain.config_hash
     assert "std_schedule" not in plain.identity()["profile_cfg"]
     spec = {"kind": "linear", "from": 0.2, "to": 0.05, "start": 0.5, "end": 0.9, "unit": "fraction"}
-    raw = dict(RAW, ablations={"anneal": {"method": "mc+ws", "set": {"profiles.smoke.std_schedule": spec}}})
+    raw = dict(RAW, selections={}, ablations={"anneal": {"method": "mc+ws", "set": {"profiles.smoke.std_schedule": spec}}})
     (anneal,) = plan_runs(raw, "experiments.yaml", tasks=["box_push"], methods=["mc+ws"], ablations=["anneal"], seeds=[0],
                           profile="smoke", grid=[], runs_root="runs")
     assert anneal.identity()["profile_cfg"]["std_schedule"] == spec
