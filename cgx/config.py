@@ -21,6 +21,9 @@ from typing import Any, Literal, Union, get_args, get_origin
 
 import yaml
 
+from cgx.contracts import GROUP_NAMES, schedules
+from cgx.errors import CgxError
+
 DEFAULT_CONFIG = "experiments.yaml"
 
 Range = tuple[float, float]
@@ -205,7 +208,7 @@ class ProfileConfig:
     unclamped). Why: with the entropy bonus the std grows once the task head leads, and training
     success falls with it (reports/tuning.md, third pass, point 2)."""
     std_schedule: dict[str, Any] | None = None
-    """The actor's action std as a schedule of the update counter (a cgx.rl.schedules spec, e.g.
+    """The actor's action std as a schedule of the update counter (a cgx.contracts.schedules spec, e.g.
     ``{kind: linear, from: 0.2, to: 0.05, start: 0.5, end: 0.9, unit: fraction}``); the std is then
     set, not learned. None: learned (and clamped to ``std_range``). Why: a policy trained at a fixed
     std 0.2 can come to rely on that noise (chairs: 28 % sampled against 8.5 % with the mean action,
@@ -394,7 +397,7 @@ def _check(cond: bool, file: str, key: str, value: Any, reason: str) -> None:
         raise ConfigError(file, key, value, reason)
 
 
-_GROUPS = ("task", "exploration", "regularisation")  # the reward groups (cgx.sim.tasks.GROUP_NAMES, without its import)
+_GROUPS = GROUP_NAMES
 
 
 def _validate(cfg: Config) -> None:
@@ -414,9 +417,6 @@ def _validate(cfg: Config) -> None:
         if p.std_schedule is not None:
             _check(p.std_range is None, f, f"profiles.{name}.std_schedule", p.std_schedule,
                    "sets the std itself; leave std_range unset (null) with it")
-            from cgx.errors import CgxError
-            from cgx.rl import schedules
-
             try:
                 spec = schedules.validate(p.std_schedule, f"profiles.{name}.std_schedule")
             except CgxError as err:  # its message names the key and value; keep the reason

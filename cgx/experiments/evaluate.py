@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from cgx.config import from_raw
+from cgx.contracts import OUTCOMES
 from cgx.errors import CgxError
 from cgx.experiments import checkpoints as ck
 from cgx.experiments.store import Store
@@ -48,8 +49,6 @@ def collect_episodes(env: Any, policy: Any, episodes: int, deterministic: bool =
     state is reset per env on done. Vectorised: acceptance of finished episodes is tensor ops.
     """
     import torch
-
-    from cgx.sim.tasks import OUTCOMES
 
     n = env.num_envs
     quota, offset = split_quota(episodes, n)

@@ -38,6 +38,7 @@ from typing import Any, Iterable, Iterator
 
 import sqlite_utils
 
+from cgx.contracts import OUTCOMES
 from cgx.errors import CgxError
 
 STATUSES = ("pending", "running", "finished", "failed")
@@ -82,7 +83,7 @@ _SCHEMA = [
         checkpoint INTEGER NOT NULL,
         episode INTEGER NOT NULL,
         outcome TEXT NOT NULL
-            CHECK (outcome IN ('success', 'collision', 'tipover', 'missed_contact', 'timeout')),
+            CHECK (outcome IN (""" + ", ".join(f"'{o}'" for o in OUTCOMES) + """)),
         success INTEGER NOT NULL,
         completion_time REAL,
         final_distance REAL,
@@ -270,7 +271,7 @@ class Store:
         """Replace the evaluation of (run, checkpoint, deterministic) with ``episodes`` (atomically).
 
         Each episode dict holds ``episode`` (index), the columns in EPISODE_COLUMNS (``outcome`` as a
-        name in cgx.sim.tasks.OUTCOMES) and any task extras, which go to ``extras_json``.
+        name in cgx.contracts.OUTCOMES) and any task extras, which go to ``extras_json``.
         """
         rows = []
         for ep in episodes:

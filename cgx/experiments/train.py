@@ -34,11 +34,12 @@ from typing import Any, Callable
 
 import yaml
 
+from cgx.contracts import GROUP_NAMES as GROUPS
+from cgx.contracts import OUTCOMES
 from cgx.errors import CgxError
 from cgx.experiments import checkpoints as ck
 from cgx.experiments.identity import RunSpec
 from cgx.experiments.store import Store, now
-from cgx.sim.tasks import GROUP_NAMES as GROUPS
 
 SUCCESS_WINDOW = 100  # episodes; the training success rate is over the last this many finished episodes
 
@@ -239,7 +240,6 @@ class _Recorder:
             loss_dict: dict, learning_rate: float, action_std: Any, rnd_weight: Any = None, **kw: Any) -> None:
         import statistics
 
-        from cgx.sim.tasks import OUTCOMES
 
         logger = self.runner.logger
         mean_reward = statistics.mean(logger.rewbuffer) if len(logger.rewbuffer) else None

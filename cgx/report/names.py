@@ -6,7 +6,7 @@ One place so that fig5, the table and the statistics all show methods in the pap
 
 from __future__ import annotations
 
-from cgx.sim.tasks import OUTCOMES
+from cgx.contracts import OUTCOMES
 
 METHOD_ORDER = ("ppo", "ppo+ws", "mc", "mc+ws", "mc+ws-noexp")
 METHOD_NAMES = {

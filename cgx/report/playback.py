@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
+from cgx.contracts import OUTCOMES
 from cgx.errors import CgxError
 
 GL_BACKENDS = ("egl", "osmesa")
@@ -320,7 +321,6 @@ def rollout(env: Any, policy: Any, episodes: int, deterministic: bool = True,
     """
     import torch
 
-    from cgx.sim.tasks import OUTCOMES
 
     max_len = int(torch.as_tensor(env.max_episode_length).max())
     max_steps = max_steps or (episodes + 1) * max_len + 10

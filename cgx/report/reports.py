@@ -19,8 +19,8 @@ from cgx.errors import CgxError
 from cgx.report import figures, stats, tables
 from cgx.report.data import GROUP, Selection, Store, describe, extras_column, groups_in_order, tasks_in_order
 from cgx.report.names import PROPOSED, label, outcome_name, task_name
-from cgx.sim.tasks import GROUP_NAMES as WEIGHT_GROUPS
-from cgx.sim.tasks import OUTCOMES
+from cgx.contracts import GROUP_NAMES as WEIGHT_GROUPS
+from cgx.contracts import OUTCOMES
 
 # fig5's outcome order (the paper's figure): success, then the failure modes it discusses;
 # collision (cgx's addition) only where it occurred.
@@ -550,7 +550,6 @@ def goal_rollout(env, policy, goals, robot_pose, object_yaw: float = 0.0) -> tup
     the base's xy at every step until the env's episode ended. Returns (paths, outcome per goal)."""
     import torch
 
-    from cgx.sim.tasks import OUTCOMES
 
     if not hasattr(env, "reset_with"):
         raise CgxError("the task's env has no reset_with(goals=..., robot_pose=...) hook: no goals figure")

@@ -28,7 +28,7 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from cgx.sim.tasks import OUTCOMES
+from cgx.contracts import OUTCOMES
 
 GROUP = ["task", "method", "variant"]
 

@@ -1,7 +1,7 @@
 """The five method presets and the rsl_rl train_cfg each one becomes.
 
-Every number that comes from the paper lives here, once (design.md, "Paper numbers"); ``cgx methods``
-prints them. A profile (cgx.config.ProfileConfig) changes budgets, sizes and the learner settings
+The paper's PPO settings live here and its group weights and window in :mod:`cgx.contracts`, each
+once; ``cgx methods`` prints them. A profile (cgx.config.ProfileConfig) changes budgets, sizes and the learner settings
 the paper leaves open (initial action std, output-layer init, which multi-critic heads bootstrap at
 every episode end), never a method's groups, critics or the shape of its schedule. The
 weight-schedule window is stored as fractions of the run's own total updates, so the paper's
@@ -17,23 +17,13 @@ import copy
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
+from cgx.contracts import (FINAL_WEIGHTS, GROUP_NAMES, INITIAL_WEIGHTS, PAPER_TOTAL_UPDATES, PAPER_WINDOW_UPDATES,
+                           WINDOW_FRACTION, schedules)
 from cgx.errors import CgxError
-from cgx.rl import schedules
-from cgx.sim.tasks import GROUP_NAMES  # the env's reward groups, in column order (one definition)
 
 ALGORITHM_CLASS = "cgx.rl.multi_critic:MultiCriticPPO"
 
-# --- the paper's numbers ----------------------------------------------------------------------
-
-INITIAL_WEIGHTS = {"task": 0.75, "exploration": 0.10, "regularisation": 0.15}
-"""Group weights at the start (and throughout, for the fixed-weight methods)."""
-FINAL_WEIGHTS = {"task": 0.75, "exploration": 0.01, "regularisation": 0.24}
-"""Group weights after the schedule window."""
-PAPER_WINDOW_UPDATES = (5000, 10000)
-"""The paper's linear window, in updates ..."""
-PAPER_TOTAL_UPDATES = 15000
-"""... of a run this long (the `paper` profile); the window scales with a run's own length."""
-WINDOW_FRACTION = (PAPER_WINDOW_UPDATES[0] / PAPER_TOTAL_UPDATES, PAPER_WINDOW_UPDATES[1] / PAPER_TOTAL_UPDATES)
+# --- the paper's numbers (the group weights and window: cgx.contracts) ------------------------
 
 PPO_SETTINGS: dict[str, Any] = {
     # Paper, Table "PPO Parameters".

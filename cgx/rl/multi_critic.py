@@ -40,7 +40,7 @@ from rsl_rl.storage import RolloutStorage
 from rsl_rl.utils import resolve_class, resolve_obs_groups
 
 from cgx.errors import CgxError
-from cgx.rl import schedules
+from cgx.contracts import schedules
 from cgx.rl.methods import MULTI_CRITIC_MIXES as ADVANTAGE_MIXES
 CHECKPOINT_KEY = "cgx_multi_critic"
 
@@ -174,7 +174,7 @@ class MultiCriticPPO(PPO):
         groups: the groups this method uses, in head order (a subset of ``group_names``; a group
             not listed is ignored, e.g. ``mc+ws-noexp`` drops ``exploration``).
         multi_critic: True: one head per group; False: one head on the weighted sum of groups.
-        group_schedules: group -> schedule spec (see :mod:`cgx.rl.schedules`); one per group.
+        group_schedules: group -> schedule spec (see :mod:`cgx.contracts.schedules`); one per group.
         total_updates: the run's planned updates, for schedule windows given as fractions.
         advantage_mix: ``"normalised"`` (per-head normalisation, then the weighted sum; the
             paper's method) or ``"raw"`` (weighted sum of raw advantages, then rsl_rl's

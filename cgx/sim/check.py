@@ -20,12 +20,12 @@ from typing import Any
 
 import torch
 
+from cgx.contracts import OUTCOMES
+
 
 def random_rollout(env: Any, steps: int, seed: int = 0, block: int = 10, progress: Any = None) -> dict:
     """Step ``env`` with uniform random actions in [-1, 1]; returns dims, reward-group means,
     outcome counts and throughput (``env_steps_per_s``, ``raw_steps_per_s``, ``ratio``)."""
-    from cgx.sim.tasks import OUTCOMES
-
     g = torch.Generator().manual_seed(seed)
     n = env.num_envs
     obs = env.get_observations()

@@ -50,9 +50,9 @@ from cgx.sim.kinematics import (ArmFK, arm_site_yaw_rows, cross_rows, norm_rows,
                                 quat_mul_terms, quat_rotate, quat_rotate_rows, rodrigues_parts_rows, rotate_about,
                                 rotate_about_parts_rows, tilt_deg_rows)
 from cgx.sim.mdp import events, observations, outcomes, rewards_fused, terminations
-from cgx.sim.tasks import GROUP_NAMES, OUTCOMES
+from cgx.contracts import GROUP_NAMES, INITIAL_WEIGHTS, OUTCOMES
 
-DEFAULT_GROUP_WEIGHTS = (0.75, 0.1, 0.15)  # the paper's initial weights (cgx.rl schedules them)
+DEFAULT_GROUP_WEIGHTS = tuple(INITIAL_WEIGHTS[g] for g in GROUP_NAMES)  # until the learner sets its schedule's
 POLICY_OBS_DIM = 42  # one frame of the policy group (observations.POLICY); the critic group adds 11
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from cgx.experiments.store import Store
-from cgx.sim.tasks import OUTCOMES
+from cgx.contracts import OUTCOMES
 
 pytest.importorskip("mujoco")
 pytest.importorskip("cgx.sim.tasks.box_push")

@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from cgx.cli import app
 from cgx.experiments.store import Store
-from cgx.sim.tasks import OUTCOMES
+from cgx.contracts import OUTCOMES
 
 from experiments_helpers import ROOT, write_config
 

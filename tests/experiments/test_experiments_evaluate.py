@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 
 from cgx.experiments.evaluate import collect_episodes, split_quota
-from cgx.sim.tasks import OUTCOMES
+from cgx.contracts import OUTCOMES
 
 
 class EndsEveryKSteps:

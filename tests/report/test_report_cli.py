@@ -369,7 +369,7 @@ def test_goals_figure_and_rollout_guard(tmp_path):
     write(Report("goals", paths, fig), tmp_path)
     assert_figure(tmp_path, "goals")
 
-    from cgx.rl.toy_env import make_env
+    from cgx.sim.tasks.toy_push import make_env
 
     with pytest.raises(Exception, match="reset_with"):
         goal_rollout(make_env(None, num_envs=2, seed=0), None, goals[:2], (-1.2, 0.0, 0.0))

@@ -27,7 +27,7 @@ def _policy_on_toy(network: str):
 
     from cgx.config import default_config
     from cgx.rl.methods import build_train_cfg
-    from cgx.rl.toy_env import make_env
+    from cgx.sim.tasks.toy_push import make_env
 
     torch.manual_seed(0)
     cfg = default_config()

@@ -12,7 +12,7 @@ from rsl_rl.runners import OnPolicyRunner
 
 from cgx.config import ProfileConfig
 from cgx.rl.methods import build_train_cfg
-from cgx.rl.toy_env import make_env
+from cgx.sim.tasks.toy_push import make_env
 
 UPDATES = 300
 PROFILE = ProfileConfig(num_envs=256, num_steps_per_env=24, updates=UPDATES, network="mlp", hidden_dims=[128, 64],

@@ -6,7 +6,7 @@ import pytest
 
 from cgx.config import ProfileConfig, default_config
 from cgx.errors import CgxError
-from cgx.rl import schedules
+from cgx.contracts import schedules
 from cgx.rl.methods import PRESETS, build_train_cfg
 
 

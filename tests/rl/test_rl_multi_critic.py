@@ -12,7 +12,7 @@ from cgx.config import ProfileConfig
 from cgx.errors import CgxError
 from cgx.rl.methods import build_train_cfg
 from cgx.rl.multi_critic import MultiCriticPPO
-from cgx.rl.toy_env import make_env
+from cgx.sim.tasks.toy_push import make_env
 
 
 def _profile(network="mlp", **kw):

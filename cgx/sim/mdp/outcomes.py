@@ -1,6 +1,5 @@
-"""Outcome of a finished episode: one class from ``cgx.sim.tasks.OUTCOMES``, by precedence.
-
-Precedence (first that applies wins), written once here:
+"""Outcome of a finished episode: one class from ``cgx.contracts.OUTCOMES``, by the precedence
+``cgx.contracts.OUTCOME_PRECEDENCE`` (first that applies wins), with this simulation's thresholds:
 
 1. ``collision``: the base touched the object (this ends the episode at once). First because it
    breaks the task's rule (only the arm may manipulate) whatever else happened.
@@ -19,7 +18,9 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-SUCCESS, COLLISION, TIPOVER, MISSED_CONTACT, TIMEOUT = range(5)
+from cgx.contracts import COLLISION, MISSED_CONTACT, SUCCESS, TIMEOUT, TIPOVER
+
+__all__ = ["SUCCESS", "COLLISION", "TIPOVER", "MISSED_CONTACT", "TIMEOUT", "classify", "classify_np"]
 
 
 def classify(final_distance: torch.Tensor, collided: torch.Tensor, tipped: torch.Tensor, displacement: torch.Tensor,

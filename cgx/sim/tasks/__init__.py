@@ -22,23 +22,18 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from cgx.contracts import GROUP_NAMES, OUTCOMES
 from cgx.errors import CgxError
 
-# The reward groups every env returns, in this column order (extras["reward_groups"]), and the
-# value heads of the multi-critic learner. The one definition; everything else imports it.
-GROUP_NAMES = ("task", "exploration", "regularisation")
-
-# Outcome classes of a finished episode; ``extras["episodes"]["outcome"]`` indexes this tuple. The
-# precedence between them is written down in cgx/sim/mdp/outcomes.py.
-OUTCOMES = ("success", "collision", "tipover", "missed_contact", "timeout")
+__all__ = ["GROUP_NAMES", "OUTCOMES", "TASKS", "make_env"]  # the env contract's names, with the registry
 
 TASKS: dict[str, str] = {
     "box_push": "cgx.sim.tasks.box_push:make_env",
     "chair_transport": "cgx.sim.tasks.chair_transport:make_env",
     "dishwasher_open": "cgx.sim.tasks.dishwasher_open:make_env",
     # A torch-only point-push task with the same contract: fast tests of the learner and the
-    # experiment manager without MuJoCo.
-    "toy_push": "cgx.rl.toy_env:make_env",
+    # experiment manager without MuJoCo (sim/tasks/toy_push.py).
+    "toy_push": "cgx.sim.tasks.toy_push:make_env",
 }
 
 

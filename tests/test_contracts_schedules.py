@@ -3,7 +3,8 @@
 import pytest
 
 from cgx.errors import CgxError
-from cgx.rl import methods, schedules
+from cgx.contracts import schedules
+from cgx.rl import methods
 
 
 def test_constant():

@@ -7,7 +7,7 @@ import torch
 
 from cgx.config import default_config
 from cgx.errors import CgxError
-from cgx.rl.toy_env import make_env
+from cgx.sim.tasks.toy_push import make_env
 from cgx.sim.tasks import OUTCOMES, make_env as registry_make_env
 
 

@@ -20,7 +20,7 @@ contact normal). Rewards, in three groups (each term x weight x control dt, as I
 - regularisation: action rate (-0.5 * |a_t - a_{t-1}|^2) and action limits (-1.0 * excess over
   [-1, 1]).
 
-Outcomes per episode (cgx.sim.tasks.OUTCOMES): ``success`` if the block ends within 0.2 m of the
+Outcomes per episode (cgx.contracts.OUTCOMES): ``success`` if the block ends within 0.2 m of the
 goal, ``missed_contact`` if it moved less than 0.2 m, otherwise ``timeout``. Episodes end only by
 time-out (truncation, bootstrapped).
 
@@ -36,11 +36,11 @@ from typing import Any
 import torch
 from tensordict import TensorDict
 
+from cgx.contracts import GROUP_NAMES, INITIAL_WEIGHTS
+from cgx.contracts import MISSED_CONTACT as OUTCOME_MISSED
+from cgx.contracts import SUCCESS as OUTCOME_SUCCESS
+from cgx.contracts import TIMEOUT as OUTCOME_TIMEOUT
 from cgx.errors import CgxError
-
-from cgx.rl.methods import INITIAL_WEIGHTS
-from cgx.sim.tasks import GROUP_NAMES
-OUTCOME_SUCCESS, OUTCOME_MISSED, OUTCOME_TIMEOUT = 0, 3, 4  # indices into cgx.sim.tasks.OUTCOMES
 
 
 @dataclass
