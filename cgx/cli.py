@@ -27,7 +27,7 @@ app = typer.Typer(
 
 # Areas that contribute commands; each module has register(app). Missing areas are skipped so a
 # partial checkout still gives a working CLI.
-AREAS = ["cgx.assets.cli", "cgx.sim.cli", "cgx.rl.cli", "cgx.experiments.cli", "cgx.report.cli"]
+AREAS = ["cgx.assets.cli", "cgx.sim.cli", "cgx.rl.cli", "cgx.experiments.cli", "cgx.report.cli", "cgx.play.cli"]
 
 
 def _version(value: bool) -> None:

@@ -58,7 +58,7 @@ def test_the_store_accepts_exactly_the_outcomes(tmp_path):
 
     import pytest
 
-    from cgx.experiments.store import Store
+    from cgx.store import Store
 
     with Store(tmp_path / "s.sqlite") as store:
         run_id, _ = store.register_run(task="t", method="m", variant="", seed=0, profile="p", config={},

@@ -7,6 +7,10 @@ changing one of them is one edit that every layer sees.
 - :data:`GROUP_NAMES`: the reward groups every env returns, in the column order of
   ``extras["reward_groups"]``, and the value heads of the multi-critic learner. The learner itself
   reads them from the env it is given (``env.group_names``); these are what cgx's envs declare.
+- :data:`METHODS` and :data:`TASKS`: the names of the method presets and the tasks, in the order
+  the reports show them; :data:`METHOD_GROUPS` and :data:`SCHEDULED_METHODS`: which groups each
+  method uses and whether their weights follow the schedule (the presets' schedules are
+  :func:`cgx.contracts.schedules.preset_schedules`; the rest of a preset is ``cgx.rl.methods``).
 - :data:`OUTCOMES`: the classes of a finished episode; ``extras["episodes"]["outcome"]`` indexes
   this tuple and the store keeps the names. :data:`OUTCOME_PRECEDENCE` is the order in which they
   are judged (the first that applies wins; ``cgx.sim.mdp.outcomes`` implements it).
@@ -20,6 +24,18 @@ changing one of them is one edit that every layer sees.
 from __future__ import annotations
 
 GROUP_NAMES = ("task", "exploration", "regularisation")
+
+METHODS = ("ppo", "ppo+ws", "mc", "mc+ws", "mc+ws-noexp")
+"""The method presets (``cgx.rl.methods.PRESETS``), in the paper's order (the reports' order too)."""
+METHOD_GROUPS = {
+    "ppo": GROUP_NAMES, "ppo+ws": GROUP_NAMES, "mc": GROUP_NAMES, "mc+ws": GROUP_NAMES,
+    "mc+ws-noexp": ("task", "regularisation"),  # without the exploration group (no contact guidance)
+}
+"""The reward groups each method uses."""
+SCHEDULED_METHODS = ("ppo+ws", "mc+ws", "mc+ws-noexp")
+"""The methods whose group weights follow the schedule (the others keep the initial weights)."""
+TASKS = ("box_push", "chair_transport", "dishwasher_open", "toy_push")
+"""The tasks (``cgx.sim.tasks.TASKS``), in the reports' order."""
 
 OUTCOMES = ("success", "collision", "tipover", "missed_contact", "timeout")
 SUCCESS, COLLISION, TIPOVER, MISSED_CONTACT, TIMEOUT = range(len(OUTCOMES))
@@ -46,6 +62,6 @@ PAPER_TOTAL_UPDATES = 15000
 """... of a run this long (the `paper` profile); the window scales with a run's own length."""
 WINDOW_FRACTION = (PAPER_WINDOW_UPDATES[0] / PAPER_TOTAL_UPDATES, PAPER_WINDOW_UPDATES[1] / PAPER_TOTAL_UPDATES)
 
-__all__ = ["GROUP_NAMES", "OUTCOMES", "SUCCESS", "COLLISION", "TIPOVER", "MISSED_CONTACT", "TIMEOUT",
+__all__ = ["GROUP_NAMES", "METHODS", "METHOD_GROUPS", "SCHEDULED_METHODS", "TASKS", "OUTCOMES", "SUCCESS", "COLLISION", "TIPOVER", "MISSED_CONTACT", "TIMEOUT",
            "OUTCOME_PRECEDENCE", "INITIAL_WEIGHTS", "FINAL_WEIGHTS", "PAPER_WINDOW_UPDATES", "PAPER_TOTAL_UPDATES",
            "WINDOW_FRACTION"]

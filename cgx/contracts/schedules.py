@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping
 
+from cgx.contracts import FINAL_WEIGHTS, GROUP_NAMES, INITIAL_WEIGHTS, METHOD_GROUPS, SCHEDULED_METHODS, WINDOW_FRACTION
 from cgx.errors import CgxError
 
 KINDS = ("constant", "linear")
@@ -99,3 +100,45 @@ def weights(specs: Mapping[str, Mapping[str, Any]], names: list[str] | tuple[str
             total_updates: int | None = None) -> list[float]:
     """The weights of ``names`` at ``update``; a name without a spec has weight 0 (group not used)."""
     return [value(specs[n], update, total_updates) if n in specs else 0.0 for n in names]
+
+
+# --- the methods' group schedules, built from the paper's weights (or experiments.yaml's) -----------
+
+def resolve_weights(weights: Any) -> tuple[dict[str, float], dict[str, float], tuple[float, float]]:
+    """(initial, final, window) from a cgx.config.WeightsConfig-like object; None fields (or None) are
+    the paper's, and a partial mapping overrides only the groups it names."""
+    initial = dict(INITIAL_WEIGHTS) | dict(getattr(weights, "initial", None) or {})
+    final = dict(FINAL_WEIGHTS) | dict(getattr(weights, "final", None) or {})
+    window = getattr(weights, "window", None) or WINDOW_FRACTION
+    return initial, final, (float(window[0]), float(window[1]))
+
+
+def fixed(groups: tuple[str, ...], weights: Any = None) -> dict[str, dict]:
+    initial, _, _ = resolve_weights(weights)
+    return {g: {"kind": "constant", "value": float(initial[g])} for g in groups}
+
+
+def scheduled(groups: tuple[str, ...], weights: Any = None) -> dict[str, dict]:
+    initial, final, (start, end) = resolve_weights(weights)
+    out = {}
+    for g in groups:
+        if initial[g] == final[g]:
+            out[g] = {"kind": "constant", "value": float(initial[g])}
+        else:
+            out[g] = {"kind": "linear", "from": float(initial[g]), "to": float(final[g]),
+                      "start": start, "end": end, "unit": "fraction"}
+    return out
+
+
+def preset_schedules(method: str, weights: Any = None) -> dict[str, dict]:
+    """The group schedules of a method preset: its groups (``METHOD_GROUPS``) fixed at the initial
+    weights, or linear from the initial to the final weights over the window for the scheduled
+    methods (``SCHEDULED_METHODS``); the numbers from ``weights`` (None: the paper's)."""
+    shaped = scheduled if method in SCHEDULED_METHODS else fixed
+    return shaped(METHOD_GROUPS[method], weights)
+
+
+def preset_weights(method: str, update: float, total_updates: int) -> list[float]:
+    """The paper's weights of every group (``GROUP_NAMES`` order) at ``update`` of a
+    ``total_updates`` run of ``method``; a group the method does not use has weight 0."""
+    return weights(preset_schedules(method), GROUP_NAMES, update, total_updates)

@@ -38,7 +38,7 @@ def _paths(raw: dict, source: str, runs_dir: Optional[Path], db: Optional[Path])
 
 def _existing_store(ctx: typer.Context, db: Optional[Path]):
     from cgx.errors import CgxError
-    from cgx.experiments.store import Store
+    from cgx.store import Store
 
     if db is None:
         raw, source = _base_raw(ctx)
@@ -132,7 +132,7 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
     _ensure_assets(specs)
 
     from cgx.experiments.progress import SweepProgress
-    from cgx.experiments.store import Store
+    from cgx.store import Store
     from cgx.experiments.train import store_config
 
     commit, dirty = git_info()
@@ -146,8 +146,7 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
                 run_dir=s.run_dir, force=force)
             s.run_id, s.git_commit, s.git_dirty = run_id, commit, dirty
             if action == "skip":
-                evaluated = store.db.execute("SELECT COUNT(*) FROM episodes WHERE run_id = ?", [run_id]).fetchone()[0]
-                if no_eval or evaluated:
+                if no_eval or store.episode_count(run_id):
                     skipped.append(s)
                     continue
                 # finished with --no-eval before: training returns at once, then it is evaluated
@@ -232,12 +231,7 @@ def status_rows(store) -> list[dict]:
     from cgx.experiments.train import is_locked
 
     df = store.runs_df()
-    # (run, deterministic) -> {checkpoint: (episodes, success)}
-    evals: dict[tuple[int, int], dict[int, tuple[int, float]]] = {}
-    for run_id, det, ckpt, n, succ in store.db.execute(
-            """SELECT run_id, deterministic, checkpoint, COUNT(*), AVG(success) FROM episodes
-               GROUP BY run_id, deterministic, checkpoint""").fetchall():
-        evals.setdefault((run_id, int(det)), {})[int(ckpt)] = (n, succ)
+    evals = store.evaluations()  # (run, deterministic) -> {checkpoint: (episodes, success)}
 
     def pick(run_id: int) -> tuple:
         """The mean-action evaluation at its newest checkpoint, and the sampled one at the same
@@ -498,12 +492,13 @@ def register(app: typer.Typer) -> None:
         @user_errors
         def _do():
             from cgx.experiments import carry as carry_mod
+            from cgx.store import carry as store_carry
 
             thin = None
             if for_reports:
-                from cgx.report.reports import thin_for_reports as thin
+                from cgx.store.thin import thin_for_reports as thin
             with _existing_store(ctx, db) as store:
-                unfinished = {int(r["id"]) for r in carry_mod.unfinished_runs(store)} if carry else set()
+                unfinished = {int(r["id"]) for r in store_carry.unfinished_runs(store)} if carry else set()
                 wanted, live = carry_mod.pick_checkpoints(store) if carry else ({}, [])
                 flt = thin
                 if thin is not None and unfinished:
@@ -513,7 +508,7 @@ def register(app: typer.Typer) -> None:
                 for p in store.export_csv(csv, table, metrics_filter=flt, gzip=gzip):
                     console.print(str(p), highlight=False, soft_wrap=True)
                 if carry:
-                    for p in carry_mod.copy_checkpoints(wanted, csv, unfinished):
+                    for p in store_carry.copy_checkpoints(wanted, csv, unfinished):
                         console.print(str(p), highlight=False, soft_wrap=True)
                 for run_id in live:
                     console.print(f"warning: run {run_id} is still training here; its carried checkpoint is "
@@ -543,7 +538,8 @@ def register(app: typer.Typer) -> None:
         def _do():
             from cgx.errors import CgxError
             from cgx.experiments import carry as carry_mod
-            from cgx.experiments.store import Store
+            from cgx.store import carry as store_carry
+            from cgx.store import Store
 
             raw, source = _base_raw(ctx)
             runs_root, db_path = _paths(raw, source, runs_dir, db)
@@ -555,7 +551,7 @@ def register(app: typer.Typer) -> None:
             try:
                 with Store(db_path) as store, store.write():  # rows and run_dir updates: one transaction
                     counts = store.import_csv(csv)
-                    carry_mod.restore_checkpoints(plan, store, copied)
+                    store_carry.restore_checkpoints(plan, store, copied)
             except BaseException:  # all or nothing: no rows, no copied checkpoints, no empty store
                 for p in copied:
                     p.unlink(missing_ok=True)

@@ -6,34 +6,29 @@ contributes a fixed number of episodes (N split as evenly as possible), counted 
 first episode, and the episode index is (env, k) in a fixed order. Together with a seeded env and
 the mean action (default; ``deterministic=False`` samples from the policy's distribution with a
 seeded generator) the same (config, seed, thread count) gives identical rows.
-
-The policy is rebuilt from the checkpoint file and the learner config stored with the run, never
-from a live trainer: a run can be trained on one machine and evaluated on another.
 """
 
 from __future__ import annotations
 
-import contextlib
-import copy
-import io
 import json
 import math
-from pathlib import Path
 from typing import Any, Callable
+
+import torch
 
 from cgx.config import from_raw
 from cgx.contracts import OUTCOMES
 from cgx.errors import CgxError
 from cgx.experiments import checkpoints as ck
-from cgx.experiments.store import Store
+from cgx.experiments.rollout import close_env, load_policy, max_episode_steps, pick_checkpoint, run_policy
+from cgx.experiments.train import build_env
+from cgx.store import Store
 
 EPISODE_FIELDS = ("success", "completion_time", "final_distance", "displacement", "max_tilt")
 
 
 def split_quota(episodes: int, num_envs: int):
     """(quota per env, offset of each env's first episode index): N spread over E envs."""
-    import torch
-
     base, extra = divmod(episodes, num_envs)
     quota = torch.full((num_envs,), base, dtype=torch.long)
     quota[:extra] += 1
@@ -45,47 +40,34 @@ def collect_episodes(env: Any, policy: Any, episodes: int, deterministic: bool =
                      max_steps: int | None = None) -> list[dict]:
     """Step ``env`` with ``policy`` until every env has finished its quota; rows sorted by index.
 
-    ``policy(obs, stochastic_output=...)`` returns actions (rsl_rl's MLPModel/RNNModel); recurrent
-    state is reset per env on done. Vectorised: acceptance of finished episodes is tensor ops.
+    The loop is :func:`cgx.experiments.rollout.run_policy`; acceptance of finished episodes is
+    tensor ops.
     """
-    import torch
-
     n = env.num_envs
     quota, offset = split_quota(episodes, n)
     counts = torch.zeros(n, dtype=torch.long)
     pieces: dict[str, list] = {}
     index_pieces: list = []
     if max_steps is None:
-        max_len = int(torch.as_tensor(env.max_episode_length).max())
-        max_steps = (int(quota.max()) + 1) * max_len + 10
-    obs = env.get_observations()
-    if hasattr(policy, "reset"):
-        policy.reset()
-    steps = 0
-    with torch.inference_mode():
-        while bool((counts < quota).any()):
-            if steps >= max_steps:
-                raise CgxError(f"evaluation: only {int(counts.sum())} of {episodes} episodes ended in {steps} "
-                               "steps (does the env report extras['episodes']?)")
-            actions = policy(obs, stochastic_output=not deterministic)
-            obs, _, dones, extras = env.step(actions)
-            steps += 1
-            if hasattr(policy, "reset"):
-                policy.reset(dones)
-            eps = extras.get("episodes")
-            if eps is None or len(eps["env_ids"]) == 0:
-                continue
+        max_steps = (int(quota.max()) + 1) * max_episode_steps(env) + 10
+
+    def until(steps: int, obs: Any, dones: Any, extras: dict) -> bool:
+        eps = extras.get("episodes")
+        if eps is not None and len(eps["env_ids"]) > 0:
             ids = eps["env_ids"].long().cpu()
             k = counts[ids]
             keep = k < quota[ids]
-            if not bool(keep.any()):
-                continue
-            counts.index_add_(0, ids[keep], torch.ones(int(keep.sum()), dtype=torch.long))
-            index_pieces.append(offset[ids[keep]] + k[keep])
-            for name, value in eps.items():
-                if name == "env_ids":
-                    continue
-                pieces.setdefault(name, []).append(torch.as_tensor(value).cpu()[keep])
+            if bool(keep.any()):
+                counts.index_add_(0, ids[keep], torch.ones(int(keep.sum()), dtype=torch.long))
+                index_pieces.append(offset[ids[keep]] + k[keep])
+                for name, value in eps.items():
+                    if name != "env_ids":
+                        pieces.setdefault(name, []).append(torch.as_tensor(value).cpu()[keep])
+        return not bool((counts < quota).any())
+
+    run_policy(env, policy, until, deterministic=deterministic, max_steps=max_steps,
+               stuck=lambda steps: f"evaluation: only {int(counts.sum())} of {episodes} episodes ended in {steps} "
+                                   "steps (does the env report extras['episodes']?)")
     index = torch.cat(index_pieces)
     order = torch.argsort(index)
     cols = {name: torch.cat(vals)[order] for name, vals in pieces.items()}
@@ -104,20 +86,6 @@ def collect_episodes(env: Any, policy: Any, episodes: int, deterministic: bool =
     return rows
 
 
-def load_policy(env: Any, train_cfg: dict, checkpoint_file: str | Path):
-    """The actor of a checkpoint, built by rsl_rl's runner from the run's own learner config."""
-    import torch
-    from rsl_rl.runners import OnPolicyRunner
-
-    with contextlib.redirect_stdout(io.StringIO()):  # rsl_rl prints the networks
-        runner = OnPolicyRunner(env, copy.deepcopy(train_cfg), log_dir=None, device="cpu")
-    loaded = torch.load(checkpoint_file, weights_only=False, map_location="cpu")
-    runner.alg.load(loaded, {"actor": True, "critic": True, "optimizer": False, "iteration": False}, True)
-    policy = runner.alg.get_policy()
-    policy.eval()
-    return policy
-
-
 def evaluate_run(store: Store, run: dict, *, checkpoint: int | None = None, episodes: int | None = None,
                  deterministic: bool | None = None, num_envs: int | None = None,
                  env_factory: Callable | None = None) -> dict:
@@ -127,20 +95,11 @@ def evaluate_run(store: Store, run: dict, *, checkpoint: int | None = None, epis
     ``seed + evaluation.seed_offset``; envs = min(episodes, the profile's num_envs) unless given.
     Returns {"run_id", "checkpoint", "episodes", "success_rate", "deterministic"}.
     """
-    import torch
-
-    from cgx.experiments.train import build_env
-
     stored = json.loads(run["config_json"])
     cfg = from_raw(stored["raw"], stored.get("source", "<store>"))
     prof = cfg.profiles[cfg.profile]
-    available = ck.list_checkpoints(run["run_dir"])
-    if not available:
-        raise CgxError(f"run {run['id']} ({run['run_dir']}): no checkpoints to evaluate")
-    if checkpoint is None:
-        checkpoint = max(available)
-    if checkpoint not in available:
-        raise CgxError(f"run {run['id']}: no checkpoint {checkpoint} (have: {', '.join(map(str, available))})")
+    checkpoint, checkpoint_file = pick_checkpoint(ck.list_checkpoints(run["run_dir"]), checkpoint, f"run {run['id']}",
+                                                  run["run_dir"], hint=" to evaluate")
     episodes = int(episodes or prof.eval_episodes)
     if episodes < 1:
         raise CgxError(f"--episodes {episodes}: must be at least 1")
@@ -151,13 +110,11 @@ def evaluate_run(store: Store, run: dict, *, checkpoint: int | None = None, epis
     torch.manual_seed(seed)
     env = build_env(run["task"], cfg, n, seed, env_factory)
     try:
-        policy = load_policy(env, stored["train_cfg"], available[checkpoint])
+        policy = load_policy(env, stored["train_cfg"], checkpoint_file)
         torch.manual_seed(seed)  # the action noise of stochastic evaluation
         rows = collect_episodes(env, policy, episodes, deterministic)
     finally:
-        close = getattr(env, "close", None)
-        if callable(close):
-            close()
+        close_env(env)
     store.write_episodes(int(run["id"]), checkpoint, deterministic, rows)
     succ = sum(r["success"] for r in rows) / len(rows) if rows else math.nan
     return {"run_id": int(run["id"]), "checkpoint": checkpoint, "episodes": len(rows), "success_rate": succ,

@@ -83,7 +83,7 @@ def run_one(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: d
     ``stopped_by`` says which ("time limit" or "SIGTERM") for a stopped or not-started run.
     """
     from cgx.errors import CgxError
-    from cgx.experiments.store import Store
+    from cgx.store import Store
     from cgx.experiments.train import RunBusy, TimeLimitReached, run_lock, train
 
     spec = RunSpec.from_json(spec_json)
@@ -119,8 +119,8 @@ def run_one(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: d
     except RunBusy as err:
         out.update(status="busy", error=str(err))
     except TimeLimitReached as err:
-        with Store(db_path) as store, store.write():
-            store.db["runs"].update(spec.run_id, {"error": str(err)})  # status stays running: interrupted
+        with Store(db_path) as store:
+            store.set_run_fields(spec.run_id, error=str(err))  # status stays running: interrupted
         out.update(status="stopped", stopped_by=err.by, error=str(err))
     except KeyboardInterrupt:
         _mark_failed(db_path, spec.run_id, "interrupted (KeyboardInterrupt); re-run to resume")
@@ -140,7 +140,7 @@ def run_one(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: d
 
 
 def _mark_failed(db_path: str, run_id: int | None, msg: str) -> None:
-    from cgx.experiments.store import Store
+    from cgx.store import Store
 
     if run_id is None:
         return

@@ -15,7 +15,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from cgx.experiments.store import Store
+from cgx.store import Store
 
 
 def _fmt_eta(seconds: float | None) -> str:
@@ -67,14 +67,7 @@ class SweepProgress:
         if self._store is None:
             self._store = Store(self.db_path)
         rows = {r["id"]: r for r in self._store.select_runs(ids=list(self.runs))}
-        succ = {}
-        if rows:
-            marks = ", ".join("?" * len(rows))
-            for run_id, value in self._store.db.execute(
-                    f"""SELECT run_id, value FROM metrics m WHERE name = 'success_rate' AND run_id IN ({marks})
-                        AND "update" = (SELECT MAX("update") FROM metrics m2 WHERE m2.run_id = m.run_id
-                        AND m2.name = 'success_rate')""", list(rows)).fetchall():
-                succ[run_id] = value
+        succ = self._store.latest_metric(rows, "success_rate")
         done_total = 0
         finished = 0
         for run_id, info in self.runs.items():

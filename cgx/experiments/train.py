@@ -39,7 +39,7 @@ from cgx.contracts import OUTCOMES
 from cgx.errors import CgxError
 from cgx.experiments import checkpoints as ck
 from cgx.experiments.identity import RunSpec
-from cgx.experiments.store import Store, now
+from cgx.store import Store, now
 
 SUCCESS_WINDOW = 100  # episodes; the training success rate is over the last this many finished episodes
 
@@ -178,12 +178,14 @@ def _set_rng_state(state: dict | None) -> None:
     random.setstate(state["random"])
 
 
-def build_env(task: str, cfg: Any, num_envs: int, seed: int, env_factory: Callable | None = None):
-    """The task's VecEnv through the registry (``cgx.sim.tasks.make_env``), sized by the profile."""
+def build_env(task: str, cfg: Any, num_envs: int, seed: int, env_factory: Callable | None = None, **overrides: Any):
+    """The task's VecEnv through the registry (``cgx.sim.tasks.make_env``), sized by the profile;
+    ``overrides`` (e.g. ``assets_root``, ``episode_length_s``) go to the factory and win."""
     prof = cfg.profiles[cfg.profile]
     kwargs = {}
     if prof.episode_length_s is not None:
         kwargs["episode_length_s"] = prof.episode_length_s
+    kwargs.update(overrides)
     if env_factory is None:
         from cgx.sim.tasks import make_env as env_factory
     return env_factory(task, cfg, num_envs, seed, **kwargs)

@@ -40,7 +40,7 @@ def _paths(ctx: typer.Context, db: Optional[Path], out: Optional[Path]) -> tuple
 
 
 def _selection(task, method, variant, profile, stochastic, checkpoint):
-    from cgx.report.data import Selection
+    from cgx.store import Selection
 
     return Selection(tasks=tuple(task), methods=tuple(method), variants=tuple(variant) if variant else None,
                      profile=profile, deterministic=not stochastic, checkpoint=checkpoint)
@@ -75,11 +75,11 @@ def _store_report(name: str):
         @user_errors
         def run() -> None:
             from cgx.report import reports
-            from cgx.report.data import Store
+            from cgx.store import Store
 
             db_, out_ = _paths(ctx, db, out)
             sel = _selection(task, method, variant, profile, stochastic, checkpoint)
-            with Store(db_) as store:
+            with Store(db_, readonly=True) as store:
                 report = getattr(reports, f"build_{name}")(store, sel)
             _emit(report, out_)
 
@@ -126,11 +126,11 @@ def stats_cmd(
     @user_errors
     def run() -> None:
         from cgx.report import reports
-        from cgx.report.data import Store
+        from cgx.store import Store
 
         db_, out_ = _paths(ctx, db, out)
         sel = _selection(task, method, variant, profile, stochastic, checkpoint)
-        with Store(db_) as store:
+        with Store(db_, readonly=True) as store:
             report = reports.build_stats(store, sel, reps=reps, seed=seed)
         _emit(report, out_)
 
@@ -156,7 +156,7 @@ def schedule_cmd(
     def run() -> None:
         from cgx.console import get_config
         from cgx.report import reports
-        from cgx.report.data import Store
+        from cgx.store import Store
 
         cfg = get_config(ctx)
         db_, out_ = _paths(ctx, db, out)
@@ -167,44 +167,8 @@ def schedule_cmd(
         if presets:
             report = reports.build_schedule(None, sel, methods, total)
         else:
-            with Store(db_) as store:
+            with Store(db_, readonly=True) as store:
                 report = reports.build_schedule(store, sel, methods, total)
-        _emit(report, out_)
-
-    run()
-
-
-@report_app.command("goals")
-def goals_cmd(
-    ctx: typer.Context,
-    db: Optional[Path] = DB,
-    out: Optional[Path] = OUT,
-    task: list[str] = TASK,
-    method: list[str] = METHOD,
-    variant: Optional[list[str]] = VARIANT,
-    profile: Optional[str] = PROFILE,
-    checkpoint: Optional[int] = CHECKPOINT,
-    seed: Optional[int] = typer.Option(None, "--seed", help="Which seed's run (default: the lowest)."),
-    goals: int = typer.Option(8, "--goals", min=1, help="Goals on the circle."),
-    radius: float = typer.Option(1.5, "--radius", min=0.1, help="Circle radius (m) around the object."),
-    assets: Optional[Path] = typer.Option(None, "--assets", help="Assets folder (default: the run's assets.out)."),
-) -> None:
-    """Qualitative top view: robot and object fixed, goals on a circle around the object, the object's and base's paths of one episode per goal (MC+WS by default; needs the run's checkpoint and assets)."""
-    from cgx.console import user_errors
-
-    @user_errors
-    def run() -> None:
-        import torch
-
-        from cgx.report import reports
-        from cgx.report.data import Store
-
-        torch.set_num_threads(1)
-        db_, out_ = _paths(ctx, db, out)
-        sel = _selection(task, method, variant, profile, False, checkpoint)
-        kwargs = {"assets_root": assets} if assets is not None else None
-        with Store(db_) as store:
-            report = reports.build_goals(store, sel, n_goals=goals, radius=radius, seed=seed, env_kwargs=kwargs)
         _emit(report, out_)
 
     run()
@@ -228,12 +192,12 @@ def all_cmd(
     def run() -> None:
         from cgx.errors import CgxError
         from cgx.report import reports
-        from cgx.report.data import Store
+        from cgx.store import Store
 
         db_, out_ = _paths(ctx, db, out)
         sel = _selection(task, method, variant, profile, stochastic, None)
         made = 0
-        with Store(db_) as store:
+        with Store(db_, readonly=True) as store:
             store.runs(sel, need=None)  # an empty store or selection: one clear error, exit 2
             for name in ("fig5", "table", "runs", "curves", "stats", "dishwasher"):
                 try:
@@ -255,116 +219,5 @@ def all_cmd(
     run()
 
 
-def play_cmd(
-    ctx: typer.Context,
-    run: str = typer.Argument(..., help="Run id in the store (see `cgx status`) or a run folder."),
-    db: Optional[Path] = DB,
-    checkpoint: Optional[int] = typer.Option(None, "--checkpoint", help="Checkpoint (updates done; default: the newest)."),
-    episodes: int = typer.Option(1, "--episodes", min=1, help="Episodes to roll out."),
-    video: Optional[Path] = typer.Option(None, "--video", help="Write the rollout to FILE.gif or FILE.mp4."),
-    fps: float = typer.Option(25.0, "--fps", min=1.0, help="Video frames per second (every k-th control step)."),
-    width: int = typer.Option(640, "--width", min=16),
-    height: int = typer.Option(480, "--height", min=16),
-    stochastic: bool = typer.Option(False, "--stochastic", help="Sample actions instead of the mean action."),
-    seed: Optional[int] = typer.Option(None, "--seed", help="Env seed (default: the run's seed + evaluation.seed_offset)."),
-    assets: Optional[Path] = typer.Option(None, "--assets", help="Assets folder (default: the run's assets.out)."),
-    episode_length: Optional[float] = typer.Option(None, "--episode-length", help="Episode length (s) override."),
-    export: Optional[Path] = typer.Option(None, "--export", help="Also export the policy to DIR/policy.pt (TorchScript) and DIR/policy.onnx."),
-) -> None:
-    """Roll out a trained checkpoint, render it offscreen (MUJOCO_GL=egl or osmesa) to a video, and/or export the policy to TorchScript and ONNX."""
-    from cgx.console import user_errors
-
-    @user_errors
-    def go() -> None:
-        from cgx.console import console, err_console
-        from cgx.errors import CgxError
-        from cgx.report import playback
-
-        if video is None and export is None:
-            raise CgxError("nothing to do: give --video FILE.gif|.mp4 and/or --export DIR")
-        if video is not None:
-            playback.check_video_path(video)
-            backend = playback.select_gl_backend()  # before mujoco is imported
-            err_console.print(f"rendering with MUJOCO_GL={backend}", highlight=False, soft_wrap=True)
-        db_ = db or Path(_paths(ctx, None, Path("."))[0])
-        handle = playback.open_run(run, db_)
-        import torch
-
-        torch.set_num_threads(1)
-        cfg = handle.config()
-        env_seed = seed if seed is not None else handle.seed + cfg.evaluation.seed_offset
-        kwargs = {}
-        if assets is not None:
-            kwargs["assets_root"] = assets
-        if episode_length is not None:
-            kwargs["episode_length_s"] = episode_length
-        torch.manual_seed(env_seed)
-        env, policy, k = playback.load_env_and_policy(handle, checkpoint, 1, env_seed, kwargs)
-        console.print(escape(f"{handle.label}: {handle.task} {handle.method}{(' [' + handle.variant + ']') if handle.variant else ''} "
-                             f"seed {handle.seed}, checkpoint {k}"), highlight=False, soft_wrap=True)
-        if video is not None:
-            from rich.progress import Progress
-
-            total = episodes * int(env.max_episode_length)
-            with Progress(console=err_console, transient=True) as bar:
-                task = bar.add_task("rolling out", total=total)
-                summary = playback.play(env, policy, video=video, episodes=episodes, fps=fps, width=width,
-                                        height=height, deterministic=not stochastic,
-                                        progress=lambda step: bar.update(task, completed=min(step, total)))
-            for i, e in enumerate(summary["episodes"]):
-                console.print(f"episode {i}: {e.get('outcome', '?')} after {e['steps']} steps", highlight=False, soft_wrap=True)
-            console.print(f"video: {summary['video']} ({summary['frames']} frames at {summary['fps']:g} fps)",
-                          highlight=False, soft_wrap=True)
-        if export is not None:
-            from cgx.report.export import export_policy, roundtrip_error
-
-            paths = export_policy(policy, export, obs_history=getattr(env, "obs_history", 1))
-            obs = playback.sample_observations(env, policy, 50)
-            err = roundtrip_error(policy, paths, obs)
-            worst = max(err.values())
-            if worst > 1e-4:
-                raise CgxError(f"exported policy disagrees with the checkpoint (max |action diff| {worst:.2e})")
-            console.print(f"exported: {paths['torchscript']}, {paths['onnx']} (max |action diff| over 50 steps: "
-                          f"TorchScript {err['torchscript']:.1e}, ONNX {err['onnx']:.1e})", highlight=False, soft_wrap=True)
-        close = getattr(env, "close", None)
-        if callable(close):
-            close()
-
-    go()
-
-
-def demo_cmd(
-    ctx: typer.Context,
-    out: Path = typer.Option(Path("cgx-demo"), "--out", help="Folder for the demo's assets, runs, store and reports."),
-    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", min=1, help="Runs in parallel (default: min(2, CPUs))."),
-) -> None:
-    """The whole pipeline in minutes: a small box set, the smoke profile for every method on box pushing with 2 seeds, evaluation, fig5 and the table. Smoke numbers show the pipeline, not the paper's result."""
-    from cgx.console import user_errors
-
-    @user_errors
-    def go() -> None:
-        import os
-
-        from cgx.console import console
-        from cgx.report import demo
-
-        obj = ctx.find_root().obj or {}
-        n = jobs or max(1, min(2, os.cpu_count() or 1))
-        console.print(f"[bold]cgx demo[/] -> {out}/  ({demo.PROFILE} profile, {len(demo.METHODS)} methods x "
-                      f"{demo.SEEDS} seeds on {demo.TASK})", highlight=False, soft_wrap=True)
-        result = demo.run_demo(out, obj.get("config"), list(obj.get("set", []) or []), n,
-                               echo=lambda line: console.print(f"[dim]{line}[/]", highlight=False, soft_wrap=True))
-        times = ", ".join(f"{k} {v:.0f} s" for k, v in result["seconds"].items())
-        console.print(f"\n[bold]done in {result['total']:.0f} s[/] ({times})", highlight=False, soft_wrap=True)
-        rep = result["reports"]
-        console.print(f"figures: {rep / 'fig5.png'}, {rep / 'table.md'}", highlight=False, soft_wrap=True)
-        console.print(f"[yellow]{demo.NOTICE}[/]", highlight=False, soft_wrap=True)
-        console.print("The real experiment:\n  " + "\n  ".join(demo.REAL_COMMANDS), highlight=False, soft_wrap=True)
-
-    go()
-
-
 def register(app: typer.Typer) -> None:
     app.add_typer(report_app, name="report")
-    app.command("play")(play_cmd)
-    app.command("demo")(demo_cmd)

@@ -6,9 +6,9 @@ One place so that fig5, the table and the statistics all show methods in the pap
 
 from __future__ import annotations
 
+from cgx.contracts import METHODS as METHOD_ORDER
 from cgx.contracts import OUTCOMES
-
-METHOD_ORDER = ("ppo", "ppo+ws", "mc", "mc+ws", "mc+ws-noexp")
+from cgx.store.reader import group_key, task_key  # noqa: F401 - the reports sort as the store reads
 METHOD_NAMES = {
     "ppo": "PPO",
     "ppo+ws": "PPO+WS",
@@ -68,18 +68,6 @@ def label(method: str, variant: str = "") -> str:
     """The label of a (method, ablation variant) group: ``MC+WS`` or ``MC+WS [rawmix]``."""
     base = method_name(method)
     return f"{base} [{variant}]" if variant else base
-
-
-def group_key(method: str, variant: str = "") -> tuple:
-    """Sort key: the base methods in the paper's order, then unknown methods, then each variant's
-    runs together (an ablation over several methods reads as one block, in the paper's order)."""
-    idx = METHOD_ORDER.index(method) if method in METHOD_ORDER else len(METHOD_ORDER)
-    return (1 if variant else 0, variant, idx, method)
-
-
-def task_key(task: str) -> tuple:
-    order = tuple(TASK_NAMES)
-    return (order.index(task) if task in order else len(order), task)
 
 
 def method_colour(method: str, variant: str = "", index: int = 0) -> str:

@@ -15,18 +15,19 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from cgx.contracts import GROUP_NAMES as WEIGHT_GROUPS
+from cgx.contracts import OUTCOMES, schedules
 from cgx.errors import CgxError
 from cgx.report import figures, stats, tables
-from cgx.report.data import GROUP, Selection, Store, describe, extras_column, groups_in_order, tasks_in_order
-from cgx.report.names import PROPOSED, label, outcome_name, task_name
-from cgx.contracts import GROUP_NAMES as WEIGHT_GROUPS
-from cgx.contracts import OUTCOMES
+from cgx.report.names import PROPOSED, group_key, label, outcome_name, task_name, task_key
+from cgx.store import Selection, Store
+from cgx.store.reader import GROUP, describe, extras_column, groups_in_order, tasks_in_order
+from cgx.store.thin import EPISODE_GROUP, curve_metric_names, curve_updates
 
 # fig5's outcome order (the paper's figure): success, then the failure modes it discusses;
 # collision (cgx's addition) only where it occurred.
 FIG5_OUTCOMES = ("success", "missed_contact", "tipover", "timeout")
 CURVE_METRICS = ("success_rate", "reward/task", "reward/exploration", "reward/regularisation")
-EPISODE_GROUP = "log/Episode_Group/"  # the env's per-episode group sums, as logged by the trainer
 REPORTS = ("fig5", "table", "runs", "curves", "schedule", "goals", "dishwasher", "stats")
 
 
@@ -72,8 +73,6 @@ def _missing_tasks(sel: Selection, present: list[str]) -> list[str]:
 
 def _ordered(df: pd.DataFrame) -> pd.DataFrame:
     """Rows sorted by task, then the reports' method order; adds the ``label`` column."""
-    from cgx.report.names import group_key, task_key
-
     df = df.copy()
     df["label"] = [label(m, v) for m, v in zip(df["method"], df["variant"])]
     key = [(task_key(t), group_key(m, v)) for t, m, v in zip(df["task"], df["method"], df["variant"])]
@@ -231,42 +230,6 @@ def build_runs(store: Store, sel: Selection) -> Report:
 # ---------------------------------------------------------------------------------------------
 
 
-CURVE_POINTS = 200  # per curve at most: a 1200-update sweep of 40 runs stays a small CSV
-
-
-def curve_updates(updates, max_points: int = CURVE_POINTS) -> np.ndarray:
-    """The updates a training curve shows: all of them up to ``max_points``, else every k-th one
-    (k = ceil(n / max_points)) and always the last, so the CSV holds exact values at the updates it
-    lists (decimated, not smoothed)."""
-    u = np.sort(np.asarray(list(updates)))
-    if len(u) <= max_points:
-        return u
-    k = -(-len(u) // max_points)
-    keep = u[k - 1::k]
-    return keep if keep[-1] == u[-1] else np.append(keep, u[-1])
-
-
-def curve_metric_names() -> list[str]:
-    """The metrics :func:`build_curves` reads."""
-    return ["success_rate", "samples"] + [f"{p}{g}" for g in WEIGHT_GROUPS for p in (EPISODE_GROUP, "reward/")]
-
-
-def thin_for_reports(metrics: pd.DataFrame) -> pd.DataFrame:
-    """The rows of a metrics table (run_id, update, name, value) that the reports read: the curve
-    metrics at the updates :func:`curve_updates` shows and every ``weight/*`` row (the schedule's
-    knots are found across runs), plus every ``loss/adv_std/*`` row (each head's advantage spread,
-    which with the weights gives each group's say in the update: reports/diagnostics/head_say.py).
-    About 16 % of the table for 1200-update chair runs (weights and spreads are most of it),
-    small enough to commit, and an import of it gives the same curves.csv and schedule.csv as the
-    whole table."""
-    curve = metrics["name"].isin(curve_metric_names())
-    keep = metrics["name"].str.startswith(("weight/", "loss/adv_std/")).to_numpy().copy()
-    for _, idx in metrics[curve].groupby("run_id").groups.items():
-        rows = metrics.loc[idx]
-        keep[metrics.index.get_indexer(idx[rows["update"].isin(curve_updates(rows["update"].unique()))])] = True
-    return metrics[keep]
-
-
 def build_curves(store: Store, sel: Selection) -> Report:
     """Success rate and each group's return against samples. The group return is the env's
     episode sum (``log/Episode_Group/<g>``, mean over the episodes that ended in the update) where
@@ -320,14 +283,6 @@ def build_curves(store: Store, sel: Selection) -> Report:
 # ---------------------------------------------------------------------------------------------
 
 
-def _group_weights_fn():
-    try:
-        from cgx.rl.methods import group_weights
-    except ImportError:
-        return None
-    return group_weights
-
-
 def _schedule_knots(data: pd.DataFrame, tol: float = 1e-6) -> np.ndarray:
     """Rows to keep of a logged schedule: each curve's first and last update and every update where
     its slope changes. The weights are piecewise linear in the update, so linear interpolation
@@ -353,8 +308,6 @@ def build_schedule(store: Store | None, sel: Selection, methods: list[str], tota
 
     ``methods`` and ``total_updates`` are used only for the preset fallback.
     """
-    from cgx.report.names import group_key
-
     notes: list[str] = []
     data = None
     if store is not None:
@@ -375,10 +328,6 @@ def build_schedule(store: Store | None, sel: Selection, methods: list[str], tota
             data["source"] = "metrics"
             subtitle = f"logged weights (weight/* metrics) · profile {m['profile'].iloc[0]} · {m['run_id'].nunique()} runs"
     if data is None:
-        fn = _group_weights_fn()
-        if fn is None:
-            raise CgxError("no weight/* metrics in the store and cgx.rl.methods.group_weights is not available: "
-                           "nothing to plot the schedule from")
         if store is not None:  # the stored runs' methods and length, where there are runs
             try:
                 runs = store.runs(sel, need=None)
@@ -395,7 +344,7 @@ def build_schedule(store: Store | None, sel: Selection, methods: list[str], tota
         updates = np.unique(np.linspace(0, total_updates, min(total_updates, 400) + 1).astype(int))
         for method in methods:
             for u in updates:
-                w = fn(method, int(u), int(total_updates))
+                w = schedules.preset_weights(method, int(u), int(total_updates))
                 for grp, v in zip(WEIGHT_GROUPS, w):
                     rows.append({"method": method, "variant": "", "group": grp, "update": int(u), "weight": float(v)})
         data = pd.DataFrame(rows)
@@ -519,113 +468,3 @@ def build_stats(store: Store, sel: Selection, reps: int = 50_000, seed: int = 0,
     fig = figures.stats(data[data["kind"] == "iqm"], data[data["kind"] == "poi"],
                         f"{', '.join(task_name(t) for t in common)} · {info} · stratified bootstrap, {reps} reps")
     return Report("stats", data, fig, notes=notes)
-
-
-# ---------------------------------------------------------------------------------------------
-# goals: the qualitative top view
-# ---------------------------------------------------------------------------------------------
-
-GOALS_TASKS = ("chair_transport", "box_push")
-
-
-def pick_run(store: Store, sel: Selection, seed: int | None = None) -> dict:
-    """The run a qualitative figure shows: the selection's first task of (chair transport, box
-    pushing), MC+WS unless --method says otherwise, the lowest seed (or ``seed``)."""
-    if not sel.methods:
-        sel = Selection(**{**sel.__dict__, "methods": (PROPOSED,)})
-    runs = store.runs(sel, need=None)
-    runs = runs[runs["status"].fillna("") == "finished"] if (runs["status"] == "finished").any() else runs
-    order = [t for t in GOALS_TASKS if t in set(runs["task"])] + sorted(set(runs["task"]) - set(GOALS_TASKS))
-    runs = runs[runs["task"] == order[0]]
-    if seed is not None:
-        runs = runs[runs["seed"] == seed]
-        if runs.empty:
-            raise CgxError(f"{store.path}: no {order[0]} run of seed {seed} in the selection")
-    runs = runs.sort_values(["seed", "run_id"])
-    return runs.iloc[0].to_dict()
-
-
-def goal_rollout(env, policy, goals, robot_pose, object_yaw: float = 0.0) -> tuple[pd.DataFrame, list[str]]:
-    """One episode per env with fixed robot and object poses and the given goals; the object's and
-    the base's xy at every step until the env's episode ended. Returns (paths, outcome per goal)."""
-    import torch
-
-
-    if not hasattr(env, "reset_with"):
-        raise CgxError("the task's env has no reset_with(goals=..., robot_pose=...) hook: no goals figure")
-    if getattr(env, "kind", "free") != "free":
-        raise CgxError("the goals figure is for free objects (box pushing, chair transport), not the dishwasher")
-    n = len(goals)
-    obs = env.reset_with(torch.arange(n), goals=torch.as_tensor(goals, dtype=torch.float64),
-                         robot_pose=torch.as_tensor(np.repeat(np.asarray(robot_pose, float)[None], n, 0)),
-                         object_yaw=torch.full((n,), float(object_yaw), dtype=torch.float64),
-                         arm_q=env.arm_q_default.expand(n, -1).clone(), contact_index=torch.zeros(n, dtype=torch.long),
-                         friction=torch.full((n,), 0.8, dtype=torch.float64),
-                         mass=torch.full((n,), 3.0, dtype=torch.float64))
-    if hasattr(policy, "reset"):
-        policy.reset()
-    alive = torch.ones(n, dtype=torch.bool)
-    outcome = ["running"] * n
-    rows = []
-    dt = float(getattr(env, "dt", 0.02))
-
-    def record(step: int) -> None:
-        o, b = env.obj_pos[:, :2].double().numpy(), env.base_pos[:, :2].double().numpy()
-        for i in alive.nonzero(as_tuple=True)[0].tolist():
-            rows.append((i, step, step * dt, o[i, 0], o[i, 1], b[i, 0], b[i, 1]))
-
-    record(0)
-    step = 0
-    with torch.inference_mode():
-        while bool(alive.any()) and step < int(env.max_episode_length) + 5:
-            obs, _, dones, extras = env.step(policy(obs, stochastic_output=False))
-            step += 1
-            if hasattr(policy, "reset"):
-                policy.reset(dones)
-            eps = extras.get("episodes") or {}
-            for j, i in enumerate(torch.as_tensor(eps.get("env_ids", [])).long().tolist()):
-                if alive[i]:
-                    outcome[i] = OUTCOMES[int(eps["outcome"][j])]
-            ended = torch.as_tensor(dones).bool()
-            alive &= ~ended
-            record(step)  # only envs still in their first episode (the ended ones hold a reset state)
-    paths = pd.DataFrame(rows, columns=["goal", "step", "t", "object_x", "object_y", "base_x", "base_y"])
-    return paths, outcome
-
-
-def build_goals(store: Store, sel: Selection, *, n_goals: int = 8, radius: float = 1.5, seed: int | None = None,
-                env_kwargs: dict | None = None) -> Report:
-    """Robot and object fixed, ``n_goals`` goals on a circle of ``radius`` around the object; the
-    object's and the base's paths of one deterministic episode per goal, in a top view."""
-    import torch
-
-    from cgx.report import playback
-
-    run = pick_run(store, sel, seed)
-    handle = playback.open_run(str(int(run["run_id"])), store.path)
-    cfg = handle.config()
-    env_seed = int(run["seed"]) + cfg.evaluation.seed_offset
-    torch.manual_seed(env_seed)
-    env, policy, ckpt = playback.load_env_and_policy(handle, sel.checkpoint, n_goals, env_seed, env_kwargs)
-    try:
-        angles = np.arange(n_goals) * 2 * np.pi / n_goals
-        goals = np.stack([radius * np.cos(angles), radius * np.sin(angles)], axis=1)
-        clearance = float(env.obj_radius.max()) + float(env.spec.robot_clearance) + 0.1
-        robot_pose = (-clearance, 0.0, 0.0)  # behind the object (-x), facing it (+x)
-        paths, outcomes = goal_rollout(env, policy, goals, robot_pose)
-        success_radius = float(env.spec.success_radius)
-    finally:
-        close = getattr(env, "close", None)
-        if callable(close):
-            close()
-    paths["goal_x"] = goals[paths["goal"], 0]
-    paths["goal_y"] = goals[paths["goal"], 1]
-    paths["outcome"] = [outcomes[g] for g in paths["goal"]]
-    paths.insert(0, "run_id", int(run["run_id"]))
-    paths.insert(1, "method", run["method"])
-    paths.insert(2, "checkpoint", ckpt)
-    info = (f"{task_name(run['task'])} · {label(run['method'], run['variant'])} · seed {int(run['seed'])} · "
-            f"checkpoint {ckpt} · profile {run['profile']} · mean action")
-    fig = figures.goals(paths, goals, robot_pose, success_radius, info)
-    wins = sum(o == "success" for o in outcomes)
-    return Report("goals", paths, fig, notes=[f"{wins}/{n_goals} goals reached ({', '.join(outcomes)})"])

@@ -17,8 +17,8 @@ import copy
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-from cgx.contracts import (FINAL_WEIGHTS, GROUP_NAMES, INITIAL_WEIGHTS, PAPER_TOTAL_UPDATES, PAPER_WINDOW_UPDATES,
-                           WINDOW_FRACTION, schedules)
+from cgx.contracts import (FINAL_WEIGHTS, GROUP_NAMES, INITIAL_WEIGHTS, METHOD_GROUPS, PAPER_TOTAL_UPDATES,
+                           PAPER_WINDOW_UPDATES, WINDOW_FRACTION, schedules)
 from cgx.errors import CgxError
 
 ALGORITHM_CLASS = "cgx.rl.multi_critic:MultiCriticPPO"
@@ -82,46 +82,19 @@ class MethodPreset:
         }
 
 
-def _resolve(weights: Any) -> tuple[dict[str, float], dict[str, float], tuple[float, float]]:
-    """(initial, final, window) from a cgx.config.WeightsConfig-like object; None fields (or None) are
-    the paper's, and a partial mapping overrides only the groups it names."""
-    initial = dict(INITIAL_WEIGHTS) | dict(getattr(weights, "initial", None) or {})
-    final = dict(FINAL_WEIGHTS) | dict(getattr(weights, "final", None) or {})
-    window = getattr(weights, "window", None) or WINDOW_FRACTION
-    return initial, final, (float(window[0]), float(window[1]))
+_DESCRIPTIONS = {
+    "ppo": (False, "PPO, one critic; groups scalarised with fixed weights 0.75/0.10/0.15"),
+    "ppo+ws": (False, "PPO, one critic; the weight schedule applied to the reward (moving target)"),
+    "mc": (True, "Multi-Critic PPO, one head per group, fixed weights 0.75/0.10/0.15"),
+    "mc+ws": (True, "Multi-Critic PPO + weight schedule (the paper's method)"),
+    "mc+ws-noexp": (True, "as mc+ws without the exploration group (no contact guidance)"),
+}
 
-
-def _fixed(groups: tuple[str, ...], weights: Any = None) -> dict[str, dict]:
-    initial, _, _ = _resolve(weights)
-    return {g: {"kind": "constant", "value": float(initial[g])} for g in groups}
-
-
-def _scheduled(groups: tuple[str, ...], weights: Any = None) -> dict[str, dict]:
-    initial, final, (start, end) = _resolve(weights)
-    out = {}
-    for g in groups:
-        if initial[g] == final[g]:
-            out[g] = {"kind": "constant", "value": float(initial[g])}
-        else:
-            out[g] = {"kind": "linear", "from": float(initial[g]), "to": float(final[g]),
-                      "start": start, "end": end, "unit": "fraction"}
-    return out
-
-
-_ALL = GROUP_NAMES
-_NOEXP = ("task", "regularisation")
-
+# The groups each method uses and the shape of its schedule are cgx.contracts' (the reports draw
+# the presets' schedules too); the critic and the description are the learner's.
 PRESETS: dict[str, MethodPreset] = {
-    "ppo": MethodPreset("ppo", "PPO, one critic; groups scalarised with fixed weights 0.75/0.10/0.15",
-                        False, _ALL, _fixed(_ALL)),
-    "ppo+ws": MethodPreset("ppo+ws", "PPO, one critic; the weight schedule applied to the reward (moving target)",
-                           False, _ALL, _scheduled(_ALL)),
-    "mc": MethodPreset("mc", "Multi-Critic PPO, one head per group, fixed weights 0.75/0.10/0.15",
-                       True, _ALL, _fixed(_ALL)),
-    "mc+ws": MethodPreset("mc+ws", "Multi-Critic PPO + weight schedule (the paper's method)",
-                          True, _ALL, _scheduled(_ALL)),
-    "mc+ws-noexp": MethodPreset("mc+ws-noexp", "as mc+ws without the exploration group (no contact guidance)",
-                                True, _NOEXP, _scheduled(_NOEXP)),
+    name: MethodPreset(name, description, multi_critic, METHOD_GROUPS[name], schedules.preset_schedules(name))
+    for name, (multi_critic, description) in _DESCRIPTIONS.items()
 }
 
 
@@ -132,9 +105,8 @@ def method_schedules(method: str, weights: Any = None) -> dict[str, dict]:
     The method decides the *shape* (fixed at the initial weights, or linear from initial to final
     over the window) and which groups it uses; the numbers come from ``weights``.
     """
-    preset = get_preset(method)
-    shaped = _scheduled if any(s["kind"] == "linear" for s in preset.schedules.values()) else _fixed
-    return shaped(preset.groups, weights)
+    get_preset(method)
+    return schedules.preset_schedules(method, weights)
 
 
 def get_preset(method: str) -> MethodPreset:
@@ -148,8 +120,8 @@ def group_weights(method: str, update: float, total_updates: int) -> list[float]
 
     A group the method does not use has weight 0.
     """
-    preset = get_preset(method)
-    return schedules.weights(preset.schedules, GROUP_NAMES, update, total_updates)
+    get_preset(method)  # an unknown method: the error that names the presets
+    return schedules.preset_weights(method, update, total_updates)
 
 
 def network_cfgs(profile: Any) -> tuple[dict, dict]:
@@ -285,7 +257,7 @@ def describe(weights: Any = None) -> dict[str, Any]:
 
 def _configured(weights: Any) -> dict[str, Any] | None:
     """The resolved (initial, final, window) when ``weights`` differs from the paper's, else None."""
-    initial, final, window = _resolve(weights)
+    initial, final, window = schedules.resolve_weights(weights)
     if (initial, final, window) == (dict(INITIAL_WEIGHTS), dict(FINAL_WEIGHTS), WINDOW_FRACTION):
         return None
     return {"initial": initial, "final": final, "window": list(window)}

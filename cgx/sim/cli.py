@@ -65,7 +65,7 @@ def render(ctx: typer.Context, task: str = typer.Argument(...), out: Path = type
            seed: int = typer.Option(0, "--seed"), steps: int = typer.Option(0, "--steps", help="Zero-action steps before the frame."),
            width: int = typer.Option(960, "--width"), height: int = typer.Option(720, "--height")) -> None:
     """Render one frame offscreen (needs MUJOCO_GL=egl or osmesa; says so when neither works)."""
-    from cgx.report.playback import select_gl_backend
+    from cgx.sim.render import select_gl_backend
 
     backend = select_gl_backend()  # before mujoco is imported; CgxError names the packages to install
     import torch
@@ -75,7 +75,7 @@ def render(ctx: typer.Context, task: str = typer.Argument(...), out: Path = type
     try:
         for _ in range(steps):
             env.step(torch.zeros(1, env.num_actions))
-        from cgx.report.playback import SceneRenderer
+        from cgx.sim.render import SceneRenderer
 
         r = SceneRenderer(env, 0, width, height)
         img = r.frame(0.0)[:-4]  # without the progress strip

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from cgx.experiments.store import Store
+from cgx.store import Store
 from cgx.contracts import OUTCOMES
 
 pytest.importorskip("mujoco")

@@ -11,7 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from cgx.cli import app
-from cgx.experiments.store import Store
+from cgx.store import Store
 from cgx.contracts import OUTCOMES
 
 from experiments_helpers import ROOT, write_config

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from cgx.experiments.store import Store
+from cgx.store import Store
 from cgx.rl.methods import group_weights
 
 from experiments_helpers import ROOT, write_config
@@ -421,7 +421,7 @@ def test_an_interrupted_run_carried_in_an_export_resumes_on_another_machine(tmp_
         assert 0 < at_3 < s.get_run(1)["train_seconds"]
 
     # a copy that fails part-way leaves no store, no rows and no checkpoint behind
-    import cgx.experiments.carry as carry
+    import cgx.store.carry as carry
 
     def full_disk(src, dst):
         Path(dst).write_bytes(b"partial")

@@ -10,7 +10,7 @@ import time
 import pytest
 from cgx.errors import CgxError
 
-from cgx.experiments.store import Store
+from cgx.store import Store
 
 RUN = dict(task="toy_push", method="mc+ws", variant="", seed=0, profile="smoke", config={"a": 1},
            config_hash="abc", total_updates=3, run_dir="/tmp/x")

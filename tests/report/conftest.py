@@ -12,7 +12,7 @@ from report_synth import write_sql, write_with_store
 def _writers():
     out = ["sql"]
     try:
-        from cgx.experiments.store import Store  # noqa: F401
+        from cgx.store import Store  # noqa: F401
 
         out.append("store")
     except ImportError:

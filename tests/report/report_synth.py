@@ -3,7 +3,7 @@
 A store is described as {(task, method, variant): [per-seed episode counts]}; each seed's episodes
 are laid out deterministically, so every expected mean and std can be computed by hand. Two
 writers build the same store: raw SQL on the schema of notes/interfaces.md, and (where it exists)
-the experiments helper's ``cgx.experiments.store.Store``, so the reports are checked against both.
+the experiments helper's ``cgx.store.Store``, so the reports are checked against both.
 """
 
 from __future__ import annotations
@@ -132,7 +132,7 @@ def write_sql(path: Path, spec: dict = MAIN, dishwasher: bool = True, metrics: b
 
 def write_with_store(path: Path, spec: dict = MAIN, dishwasher: bool = True, metrics: bool = True,
                      profile: str = "cpu") -> Path:
-    from cgx.experiments.store import Store
+    from cgx.store import Store
 
     with Store(path) as store:
         for run, eps, m in _rows(spec, dishwasher, metrics):

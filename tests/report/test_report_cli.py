@@ -354,7 +354,8 @@ def test_write_leaves_nothing_half_written(tmp_path):
 
 def test_goals_figure_and_rollout_guard(tmp_path):
     from cgx.report import figures
-    from cgx.report.reports import Report, goal_rollout, write
+    from cgx.play.goals import goal_rollout
+    from cgx.report.reports import Report, write
 
     goals = np.array([[1.5, 0.0], [0.0, 1.5], [-1.5, 0.0], [0.0, -1.5]])
     rows = []
@@ -426,7 +427,7 @@ def test_groups_sort_plain_methods_first_then_each_variant_as_a_block():
 def test_a_thin_export_imports_to_the_same_curves_and_schedule(tmp_path):
     """`cgx db export --for-reports` keeps a fraction of the metrics; a store imported from it gives the
     curves and schedule the whole store gives (500 updates: the curves are decimated every 3rd)."""
-    from cgx.experiments.store import Store
+    from cgx.store import Store
 
     full = tmp_path / "full.sqlite"
     with Store(full) as s:

@@ -16,7 +16,8 @@ from typer.testing import CliRunner
 
 from cgx.cli import app
 from cgx.errors import CgxError
-from cgx.report import playback
+from cgx.play import playback
+from cgx.sim import render
 
 runner = CliRunner()
 
@@ -51,7 +52,7 @@ def _policy_on_toy(network: str):
 def test_export_round_trip(tmp_path, network):
     import torch
 
-    from cgx.report.export import export_policy, roundtrip_error
+    from cgx.play.export import export_policy, roundtrip_error
 
     torch.set_num_threads(1)
     policy, seq = _policy_on_toy(network)
@@ -76,17 +77,17 @@ def test_gif_writer_keeps_every_frame(tmp_path):
 
     rng = np.random.default_rng(0)
     frames = [rng.integers(0, 255, (24, 32, 3), dtype=np.uint8) for _ in range(7)]
-    path = playback.write_video(frames, tmp_path / "v.gif", fps=10)
+    path = render.write_video(frames, tmp_path / "v.gif", fps=10)
     assert Image.open(path).n_frames == 7
-    assert playback.expected_frames(40, 2) == 20 and playback.expected_frames(41, 2) == 21
+    assert render.expected_frames(40, 2) == 20 and render.expected_frames(41, 2) == 21
 
 
 def test_video_name_checks(tmp_path):
     with pytest.raises(CgxError, match=".gif or .mp4"):
-        playback.check_video_path(tmp_path / "v.avi")
-    if playback._ffmpeg() is None:
+        render.check_video_path(tmp_path / "v.avi")
+    if render._ffmpeg() is None:
         with pytest.raises(CgxError, match="ffmpeg"):
-            playback.check_video_path(tmp_path / "v.mp4")
+            render.check_video_path(tmp_path / "v.mp4")
 
 
 def test_play_cli_errors(tmp_path):
@@ -101,8 +102,8 @@ def test_play_cli_errors(tmp_path):
 
 
 def _gl_backend():
-    for b in ([os.environ["MUJOCO_GL"]] if os.environ.get("MUJOCO_GL") else playback.GL_BACKENDS):
-        if playback.probe_gl(b):
+    for b in ([os.environ["MUJOCO_GL"]] if os.environ.get("MUJOCO_GL") else render.GL_BACKENDS):
+        if render.probe_gl(b):
             return b
     return None
 
@@ -111,8 +112,9 @@ def _gl_backend():
 PLAY_SCRIPT = textwrap.dedent("""
     import contextlib, io, json, sys
     from pathlib import Path
-    from cgx.report import playback
-    backend = playback.select_gl_backend()
+    from cgx.sim import render
+    backend = render.select_gl_backend()
+    from cgx.play import playback
     import torch
     from rsl_rl.runners import OnPolicyRunner
     from cgx.assets.library import build_sets
@@ -137,7 +139,7 @@ PLAY_SCRIPT = textwrap.dedent("""
 def test_play_renders_the_expected_frames(tmp_path):
     backend = _gl_backend()
     if backend is None:
-        pytest.skip(playback.GL_HELP)
+        pytest.skip(render.GL_HELP)
     env = dict(os.environ, MUJOCO_GL=backend, OMP_NUM_THREADS="1")
     res = subprocess.run([sys.executable, "-c", PLAY_SCRIPT, str(tmp_path)], env=env, capture_output=True,
                          text=True, timeout=300)
@@ -148,7 +150,7 @@ def test_play_renders_the_expected_frames(tmp_path):
     gif = Image.open(tmp_path / "v.gif")
     assert s["frame_every"] == 2  # 50 Hz control, 25 fps
     assert sum(e["steps"] for e in s["episodes"]) == s["steps"] and len(s["episodes"]) == 2
-    assert gif.n_frames == s["frames"] == playback.expected_frames(s["steps"], 2)
+    assert gif.n_frames == s["frames"] == render.expected_frames(s["steps"], 2)
     if all(e["outcome"] in ("missed_contact", "timeout", "success") for e in s["episodes"]):
         assert s["steps"] == 20  # two 0.2 s episodes at 50 Hz, ended by the time limit
     gif.seek(3)
@@ -197,21 +199,21 @@ def test_play_cli_end_to_end(tmp_path):
 
 
 def test_no_gl_backend_is_one_clear_line(tmp_path, monkeypatch):
-    monkeypatch.setattr(playback, "probe_gl", lambda backend, timeout=60.0: False)
+    monkeypatch.setattr(render, "probe_gl", lambda backend, timeout=60.0: False)
     for value in ("", "egl"):
         monkeypatch.setenv("MUJOCO_GL", value)
         with pytest.raises(CgxError, match="libosmesa6"):
-            playback.select_gl_backend()
+            render.select_gl_backend()
     r = runner.invoke(app, ["play", "1", "--db", str(tmp_path / "r.sqlite"), "--video", str(tmp_path / "v.gif")])
     assert r.exit_code == 2 and "OpenGL" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
 def test_mp4_writer_frame_count(tmp_path):
-    if playback._ffmpeg() is None or __import__("shutil").which("ffprobe") is None:
+    if render._ffmpeg() is None or __import__("shutil").which("ffprobe") is None:
         pytest.skip("MP4 needs ffmpeg (apt-get install ffmpeg); ffprobe counts the frames")
     rng = np.random.default_rng(0)
     frames = [rng.integers(0, 255, (25, 33, 3), dtype=np.uint8) for _ in range(9)]  # odd sizes: cropped to even
-    path = playback.write_video(frames, tmp_path / "v.mp4", fps=10)
+    path = render.write_video(frames, tmp_path / "v.mp4", fps=10)
     res = subprocess.run(["ffprobe", "-v", "error", "-count_frames", "-select_streams", "v:0", "-show_entries",
                           "stream=nb_read_frames,width,height", "-of", "json", str(path)], capture_output=True, text=True)
     stream = json.loads(res.stdout)["streams"][0]

@@ -98,7 +98,7 @@ def test_seed_rates_then_mean_and_std_over_seeds():
 
 
 def test_curve_updates_keep_every_kth_and_the_last():
-    from cgx.report.reports import curve_updates
+    from cgx.store.thin import curve_updates
 
     assert curve_updates(range(1, 11), 200).tolist() == list(range(1, 11))  # short runs: every update
     kept = curve_updates(range(1, 1201), 200)

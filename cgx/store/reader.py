@@ -1,8 +1,7 @@
 """Read the results store (SQLite) into pandas for the reports.
 
-The reports read the store's SQL schema directly (see ``notes/interfaces.md``, "Results store")
-rather than through the writer's Python API: a report can then run anywhere the ``.sqlite`` file
-is, and never writes to it (the connection is read-only).
+A report opens the store read-only (``Store(path, readonly=True)``): it can then run anywhere the
+``.sqlite`` file is, and never writes to it.
 
 Which rows a report uses is one :class:`Selection`: tasks, methods, ablation variants, the
 profile, deterministic or stochastic evaluation and the checkpoint. Two rules keep the numbers
@@ -23,8 +22,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from cgx.contracts import METHODS, TASKS
 from cgx.errors import CgxError
-from cgx.report.names import METHOD_ORDER, group_key, task_key
 
 RUN_COLUMNS = ["run_id", "task", "method", "variant", "seed", "profile", "status", "updates",
                "total_updates", "samples", "config_hash"]
@@ -52,31 +51,9 @@ class Selection:
         return " ".join(parts)
 
 
-class Store:
-    """A read-only view of one results store file."""
-
-    def __init__(self, path: str | Path):
-        self.path = Path(path)
-        if not self.path.exists():
-            raise CgxError(f"{self.path}: no results store here (train with `cgx run`, or name one with --db)")
-        try:
-            self.conn = sqlite3.connect(f"file:{self.path.resolve()}?mode=ro", uri=True)
-            tables = {r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
-        except sqlite3.DatabaseError as err:
-            raise CgxError(f"{self.path}: not a readable SQLite results store ({err})") from None
-        missing = {"runs", "episodes", "metrics"} - tables
-        if "runs" in missing:
-            raise CgxError(f"{self.path}: not a cgx results store (no 'runs' table)")
-        self.tables = tables
-
-    def close(self) -> None:
-        self.conn.close()
-
-    def __enter__(self) -> "Store":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
+class Reader:
+    """The reads the reports make, through a :class:`Selection`; a mixin of :class:`cgx.store.Store`
+    (``self.conn``, ``self.path``, ``self.tables``)."""
 
     def _query(self, sql: str, params: tuple = ()) -> pd.DataFrame:
         try:
@@ -154,8 +131,7 @@ class Store:
             if ep.empty:
                 raise CgxError(f"{self.path}: no evaluation episodes at checkpoint {sel.checkpoint} for the selected runs")
         else:
-            last = ep.groupby("run_id")["checkpoint"].transform("max")
-            ep = ep[ep["checkpoint"] == last]
+            ep = ep[latest_checkpoint_rows(ep)]
         ep = ep.merge(runs[["run_id", "task", "method", "variant", "seed", "profile"]], on="run_id")
         ep["completion_time"] = pd.to_numeric(ep["completion_time"], errors="coerce")
         ep["success"] = ep["success"].astype(bool)
@@ -187,6 +163,14 @@ class Store:
         return m.merge(runs[["run_id", "task", "method", "variant", "seed", "profile", "total_updates"]], on="run_id")
 
 
+def latest_checkpoint_rows(episodes: pd.DataFrame) -> pd.Series:
+    """The store's one rule for "a run's latest checkpoint": the highest checkpoint evaluated for
+    the run under the same evaluation rule (mean action or sampled). A boolean mask of the rows
+    (columns run_id, checkpoint and, where several rules are mixed, deterministic) at it."""
+    keys = ["run_id", "deterministic"] if "deterministic" in episodes.columns else ["run_id"]
+    return episodes["checkpoint"] == episodes.groupby(keys)["checkpoint"].transform("max")
+
+
 def split_variants(variants: tuple[str, ...]) -> tuple[set[str], dict[str, set[str]]]:
     """``--variant`` values as (variants for every method, {method: its own variants}).
 
@@ -196,7 +180,7 @@ def split_variants(variants: tuple[str, ...]) -> tuple[set[str], dict[str, set[s
     own: dict[str, set[str]] = {}
     for v in variants:
         method, sep, rest = v.partition("=")
-        if sep and method in METHOD_ORDER:
+        if sep and method in METHODS:
             own.setdefault(method, set()).add("" if rest in ("", "none") else rest)
         else:
             every.add("" if v in ("", "none") else v)
@@ -209,6 +193,17 @@ def variant_mask(df: pd.DataFrame, variants: tuple[str, ...]) -> pd.Series:
     every, own = split_variants(variants)
     keep = [v in own[m] if m in own else (not every or v in every) for m, v in zip(df["method"], df["variant"])]
     return pd.Series(keep, index=df.index, dtype=bool)
+
+
+def group_key(method: str, variant: str = "") -> tuple:
+    """Sort key: the base methods in the paper's order, then unknown methods, then each variant's
+    runs together (an ablation over several methods reads as one block, in the paper's order)."""
+    idx = METHODS.index(method) if method in METHODS else len(METHODS)
+    return (1 if variant else 0, variant, idx, method)
+
+
+def task_key(task: str) -> tuple:
+    return (TASKS.index(task) if task in TASKS else len(TASKS), task)
 
 
 def _available(df: pd.DataFrame) -> str:

@@ -1,4 +1,4 @@
-"""``cgx play``: roll out a trained checkpoint, render it offscreen to a video, export the policy.
+"""Offscreen rendering of a cgx env (one frame, or the frames of a rollout) and video files.
 
 Offscreen rendering on a headless machine needs an OpenGL backend, chosen by MuJoCo from the
 ``MUJOCO_GL`` environment variable *when mujoco is imported*:
@@ -20,17 +20,17 @@ rendered every k steps has exactly ceil(S / k) frames.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import shutil
 import subprocess
 import sys
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
-from cgx.contracts import OUTCOMES
+import numpy as np
+from PIL import Image
+
 from cgx.errors import CgxError
 
 GL_BACKENDS = ("egl", "osmesa")
@@ -91,96 +91,6 @@ def select_gl_backend() -> str:
 
 
 # ---------------------------------------------------------------------------------------------
-# Which run, which checkpoint
-# ---------------------------------------------------------------------------------------------
-
-
-@dataclass
-class RunHandle:
-    """Everything needed to rebuild a run's env and policy, from the store or its run folder."""
-
-    label: str
-    task: str
-    method: str
-    variant: str
-    seed: int
-    raw_config: dict
-    train_cfg: dict
-    run_dir: Path
-    source: str = "<store>"
-
-    def config(self):
-        from cgx.config import from_raw
-
-        return from_raw(self.raw_config, self.source)
-
-    def checkpoints(self) -> dict[int, Path]:
-        from cgx.experiments.checkpoints import list_checkpoints
-
-        return list_checkpoints(self.run_dir)
-
-    def checkpoint(self, which: int | None) -> tuple[int, Path]:
-        found = self.checkpoints()
-        if not found:
-            raise CgxError(f"{self.label} ({self.run_dir}): no checkpoints (train it with `cgx run`)")
-        k = max(found) if which is None else which
-        if k not in found:
-            raise CgxError(f"{self.label}: no checkpoint {k} (have: {', '.join(map(str, found))})")
-        return k, found[k]
-
-
-def open_run(ref: str, db: str | Path) -> RunHandle:
-    """``ref``: a run id in the store ``db``, or a run folder (with config.yaml and checkpoints/)."""
-    path = Path(ref)
-    if path.is_dir():
-        cfg_file = path / "config.yaml"
-        if not cfg_file.exists():
-            raise CgxError(f"{path}: not a run folder (no config.yaml)")
-        import yaml
-
-        data = yaml.safe_load(cfg_file.read_text())
-        return RunHandle(f"run folder {path}", data["task"], data["method"], data.get("variant") or "",
-                         int(data["seed"]), data["config"], data["train_cfg"], path, str(cfg_file))
-    if not ref.isdigit():
-        raise CgxError(f"RUN {ref!r}: give a run id from the store (see `cgx status`) or a run folder")
-    from cgx.report.data import Store
-
-    with Store(db) as store:
-        runs = store.all_runs()
-    row = runs[runs["run_id"] == int(ref)]
-    if row.empty:
-        raise CgxError(f"{db}: no run with id {ref}")
-    r = row.iloc[0]
-    try:
-        stored = json.loads(r["config_json"])
-        raw, train_cfg = stored["raw"], stored["train_cfg"]
-    except (TypeError, ValueError, KeyError):
-        raise CgxError(f"{db}: run {ref} has no usable config_json (raw config and train_cfg)") from None
-    return RunHandle(f"run {ref}", r["task"], r["method"], r["variant"] or "", int(r["seed"]), raw, train_cfg,
-                     Path(r["run_dir"]), stored.get("source", "<store>"))
-
-
-def load_env_and_policy(handle: RunHandle, checkpoint: int | None, num_envs: int, seed: int,
-                        env_kwargs: dict | None = None):
-    """(env, policy, checkpoint number): the run's task env (its own config) and actor."""
-    try:
-        from cgx.experiments.evaluate import load_policy
-    except ImportError as err:
-        raise CgxError(f"playback needs the experiment manager (cgx.experiments.evaluate): {err}") from None
-    from cgx.sim.tasks import make_env
-
-    cfg = handle.config()
-    k, path = handle.checkpoint(checkpoint)
-    kwargs = dict(env_kwargs or {})
-    prof = cfg.profiles[cfg.profile]
-    if prof.episode_length_s is not None:
-        kwargs.setdefault("episode_length_s", prof.episode_length_s)
-    env = make_env(handle.task, cfg, num_envs, seed, **kwargs)
-    policy = load_policy(env, handle.train_cfg, path)
-    return env, policy, k
-
-
-# ---------------------------------------------------------------------------------------------
 # Rendering
 # ---------------------------------------------------------------------------------------------
 
@@ -190,19 +100,21 @@ class SceneRenderer:
     the goal (a green disc of the success radius) and the sampled contact target (an orange ball)."""
 
     def __init__(self, env: Any, index: int = 0, width: int = 640, height: int = 480):
+        # Here, not at the top: mujoco reads MUJOCO_GL when it is imported, so select_gl_backend must
+        # run first (cgx.sim.scene imports mujoco too).
         import mujoco
+
+        from cgx.sim import scene
 
         for attr in ("models", "state"):
             if not hasattr(env, attr):
                 raise CgxError(f"task {getattr(env, 'cfg', {}).get('task', '?')}: its env has no MuJoCo scene to render")
-        from cgx.sim.scene import STATE_SPEC
-
         self.mj, self.env, self.index = mujoco, env, index
         self.model = env.models[index]
         self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, width)
         self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, height)
         self.data = mujoco.MjData(self.model)
-        self.spec = STATE_SPEC
+        self.spec = scene.STATE_SPEC
         self.renderer = mujoco.Renderer(self.model, height, width)
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
@@ -212,15 +124,11 @@ class SceneRenderer:
         scn = self.renderer.scene
         if scn.ngeom >= scn.maxgeom:
             return
-        import numpy as np
-
         self.mj.mjv_initGeom(scn.geoms[scn.ngeom], kind, np.asarray(size, float), np.asarray(pos, float),
                              np.eye(3).ravel(), np.asarray(rgba, np.float32))
         scn.ngeom += 1
 
     def frame(self, progress: float = 0.0):
-        import numpy as np
-
         env, i, mj = self.env, self.index, self.mj
         mj.mj_setState(self.model, self.data, np.asarray(env.state[i], float), self.spec)
         mj.mj_forward(self.model, self.data)
@@ -276,8 +184,6 @@ def check_video_path(path: str | Path) -> Path:
 
 def write_video(frames: list, path: str | Path, fps: float) -> Path:
     """Frames (H, W, 3) uint8 -> ``.gif`` (Pillow) or ``.mp4`` (ffmpeg, H.264); atomic."""
-    import numpy as np
-
     path = check_video_path(path)
     if not frames:
         raise CgxError("no frames to write")
@@ -285,8 +191,6 @@ def write_video(frames: list, path: str | Path, fps: float) -> Path:
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
     try:
         if path.suffix.lower() == ".gif":
-            from PIL import Image
-
             imgs = [Image.fromarray(np.ascontiguousarray(f)) for f in frames]
             imgs[0].save(tmp, save_all=True, append_images=imgs[1:], duration=int(round(1000 / fps)), loop=0,
                          optimize=False)
@@ -306,98 +210,6 @@ def write_video(frames: list, path: str | Path, fps: float) -> Path:
         tmp.unlink(missing_ok=True)
     return path
 
-
-# ---------------------------------------------------------------------------------------------
-# Rollout
-# ---------------------------------------------------------------------------------------------
-
-
-def rollout(env: Any, policy: Any, episodes: int, deterministic: bool = True,
-            on_step: Callable[[int, float], None] | None = None, max_steps: int | None = None) -> dict:
-    """Step env 0 with ``policy`` until ``episodes`` of its episodes end; ``on_step(step, progress)``
-    is called before the first and after every step (progress: time within the episode, 0..1).
-
-    Returns {"steps", "episodes": [per-episode dicts from extras["episodes"]]}.
-    """
-    import torch
-
-
-    max_len = int(torch.as_tensor(env.max_episode_length).max())
-    max_steps = max_steps or (episodes + 1) * max_len + 10
-    obs = env.get_observations()
-    if hasattr(policy, "reset"):
-        policy.reset()
-    done_eps: list[dict] = []
-    steps = 0
-    if on_step:
-        on_step(0, 0.0)
-    with torch.inference_mode():
-        while len(done_eps) < episodes:
-            if steps >= max_steps:
-                raise CgxError(f"only {len(done_eps)} of {episodes} episodes ended in {steps} steps")
-            actions = policy(obs, stochastic_output=not deterministic)
-            obs, _, dones, extras = env.step(actions)
-            steps += 1
-            if hasattr(policy, "reset"):
-                policy.reset(dones)
-            eps = extras.get("episodes") or {}
-            ids = eps.get("env_ids")
-            ended = ids is not None and bool((torch.as_tensor(ids) == 0).any())
-            if ended:
-                j = int((torch.as_tensor(ids) == 0).nonzero()[0, 0])
-                rec = {k: torch.as_tensor(v)[j].item() for k, v in eps.items() if k != "env_ids"}
-                if "outcome" in rec:
-                    rec["outcome"] = OUTCOMES[int(rec["outcome"])]
-                rec["steps"] = steps - sum(e["steps"] for e in done_eps)
-                done_eps.append(rec)
-            if on_step and len(done_eps) < episodes:
-                progress = 0.0 if ended else float(env.episode_length_buf[0]) / max_len
-                on_step(steps, progress)
-    return {"steps": steps, "episodes": done_eps}
-
-
-def play(env: Any, policy: Any, *, video: str | Path | None, episodes: int = 1, fps: float = 25.0,
-         width: int = 640, height: int = 480, deterministic: bool = True, progress: Any = None) -> dict:
-    """Roll out ``episodes`` episodes of env 0; with ``video``, render every k-th control step
-    (k = round(control rate / fps)) and write the file. Returns the rollout's summary plus
-    "frames", "frame_every" and "video"."""
-    control_hz = 1.0 / float(getattr(env, "dt", 0.02))
-    every = max(1, int(round(control_hz / fps)))
-    frames: list = []
-    renderer = SceneRenderer(env, 0, width, height) if video is not None else None
-
-    def on_step(step: int, prog: float) -> None:
-        if renderer is not None and step % every == 0:
-            frames.append(renderer.frame(prog))
-        if progress is not None:
-            progress(step)
-
-    try:
-        summary = rollout(env, policy, episodes, deterministic, on_step)
-    finally:
-        if renderer is not None:
-            renderer.close()
-    summary.update(frames=len(frames), frame_every=every, fps=control_hz / every, video=None)
-    if video is not None:
-        summary["video"] = str(write_video(frames, video, control_hz / every))
-    return summary
-
-
-def sample_observations(env: Any, policy: Any, steps: int = 50) -> list:
-    """A sequence of env-0 observations (batch 1) from the policy's own rollout, to check exports."""
-    import torch
-
-    obs = env.get_observations()
-    seq = []
-    if hasattr(policy, "reset"):
-        policy.reset()
-    with torch.inference_mode():
-        for _ in range(steps):
-            seq.append(obs[0:1].clone())
-            obs, _, dones, _ = env.step(policy(obs, stochastic_output=False))
-            if hasattr(policy, "reset"):
-                policy.reset(dones)
-    return seq
 
 
 def expected_frames(steps: int, every: int) -> int:

@@ -13,110 +13,29 @@ one machine and report anywhere the file is. Why the care with locking: several 
 Primary keys make every write idempotent (re-doing update k after a resume replaces its rows), so a
 resumed run never holds a row twice.
 
-Schema (the contract in notes/interfaces.md; extra columns ``error``, ``resumes``, ``resumed_from``
-and ``versions`` (JSON: the Python, mujoco, torch, rsl-rl-lib and numpy a run last trained with) are
-extensions; a store made before ``versions`` existed gains the column when opened):
-
-- ``runs``: id, task, method, variant ('' for none), seed, profile, config_json, config_hash,
-  git_commit, git_dirty, status (pending|running|finished|failed), started_at, finished_at,
-  updates, total_updates, samples, samples_per_s, train_seconds, run_dir; UNIQUE(config_hash, seed).
-- ``metrics``: run_id, update, name, value; PK(run_id, update, name).
-- ``episodes``: run_id, checkpoint, episode, outcome, success, completion_time, final_distance,
-  max_tilt, displacement, deterministic, extras_json; PK(run_id, checkpoint, episode, deterministic).
+The schema is in :mod:`cgx.store.schema`; reading with a :class:`~cgx.store.reader.Selection` is
+:mod:`cgx.store.reader`, CSV export and import :mod:`cgx.store.transfer`.
 """
 
 from __future__ import annotations
 
 import contextlib
 import json
-import math
 import sqlite3
 import time
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Iterable, Iterator
 
+import pandas as pd
 import sqlite_utils
 
-from cgx.contracts import OUTCOMES
 from cgx.errors import CgxError
+from cgx.store.reader import Reader, latest_checkpoint_rows
+from cgx.store.schema import EPISODE_COLUMNS, RUN_KEYS, SCHEMA, now
+from cgx.store.schema import real as _real
+from cgx.store.transfer import Transfer
 
-STATUSES = ("pending", "running", "finished", "failed")
-
-_SCHEMA = [
-    """CREATE TABLE IF NOT EXISTS runs (
-        id INTEGER PRIMARY KEY,
-        task TEXT NOT NULL,
-        method TEXT NOT NULL,
-        variant TEXT NOT NULL DEFAULT '',
-        seed INTEGER NOT NULL,
-        profile TEXT NOT NULL,
-        config_json TEXT NOT NULL,
-        config_hash TEXT NOT NULL,
-        git_commit TEXT,
-        git_dirty INTEGER,
-        status TEXT NOT NULL DEFAULT 'pending'
-            CHECK (status IN ('pending', 'running', 'finished', 'failed')),
-        started_at TEXT,
-        finished_at TEXT,
-        updates INTEGER NOT NULL DEFAULT 0,
-        total_updates INTEGER NOT NULL DEFAULT 0,
-        samples INTEGER NOT NULL DEFAULT 0,
-        samples_per_s REAL,
-        train_seconds REAL NOT NULL DEFAULT 0,
-        run_dir TEXT,
-        error TEXT,
-        resumes INTEGER NOT NULL DEFAULT 0,
-        resumed_from INTEGER,
-        versions TEXT,
-        UNIQUE (config_hash, seed)
-    )""",
-    """CREATE TABLE IF NOT EXISTS metrics (
-        run_id INTEGER NOT NULL REFERENCES runs(id),
-        "update" INTEGER NOT NULL,
-        name TEXT NOT NULL,
-        value REAL,
-        PRIMARY KEY (run_id, "update", name)
-    )""",
-    """CREATE TABLE IF NOT EXISTS episodes (
-        run_id INTEGER NOT NULL REFERENCES runs(id),
-        checkpoint INTEGER NOT NULL,
-        episode INTEGER NOT NULL,
-        outcome TEXT NOT NULL
-            CHECK (outcome IN (""" + ", ".join(f"'{o}'" for o in OUTCOMES) + """)),
-        success INTEGER NOT NULL,
-        completion_time REAL,
-        final_distance REAL,
-        max_tilt REAL,
-        displacement REAL,
-        deterministic INTEGER NOT NULL,
-        extras_json TEXT NOT NULL DEFAULT '{}',
-        PRIMARY KEY (run_id, checkpoint, episode, deterministic)
-    )""",
-    "CREATE INDEX IF NOT EXISTS runs_by_name ON runs (task, method, variant, seed)",
-]
-
-RUN_KEYS = ("id", "task", "method", "variant", "seed", "profile", "config_hash", "git_commit", "git_dirty",
-            "status", "started_at", "finished_at", "updates", "total_updates", "samples", "samples_per_s",
-            "train_seconds", "run_dir", "error", "resumes", "resumed_from", "versions")
-
-EPISODE_COLUMNS = ("outcome", "success", "completion_time", "final_distance", "max_tilt", "displacement")
-
-
-def now() -> str:
-    """UTC timestamp in ISO 8601, second resolution (sorts as text)."""
-    return datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
-
-
-def _real(x: Any) -> float | None:
-    """A float for SQLite, None for NaN/inf (SQLite has no NaN; NULL reads back as NaN in pandas)."""
-    if x is None:
-        return None
-    x = float(x)
-    return x if math.isfinite(x) else None
-
-
-class Store:
+class Store(Reader, Transfer):
     """The results store at ``path`` (created with its schema on first open).
 
     Writes: :meth:`register_run`, :meth:`start_run`, :meth:`record_update`, :meth:`truncate_metrics`,
@@ -125,19 +44,38 @@ class Store:
     :meth:`metrics_df`, :meth:`episodes_df`, :meth:`export_csv`; :meth:`import_csv` reads an export back.
     """
 
-    def __init__(self, path: str | Path, timeout: float = 120.0):
+    def __init__(self, path: str | Path, timeout: float = 120.0, readonly: bool = False):
+        """``readonly``: the store must exist and is never written (the reports); otherwise it is
+        created with its schema if missing (training, evaluation, import)."""
         self.path = Path(path)
+        if readonly:
+            self._open_readonly()
+            return
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        conn = sqlite3.connect(str(self.path), timeout=timeout, check_same_thread=False)
-        self.db = sqlite_utils.Database(conn)
+        self.conn = sqlite3.connect(str(self.path), timeout=timeout, check_same_thread=False)
+        self.db = sqlite_utils.Database(self.conn)
         self._retry(lambda: self.db.execute("PRAGMA journal_mode=WAL").fetchall())
         self.db.execute(f"PRAGMA busy_timeout={int(timeout * 1000)}")
         self.db.execute("PRAGMA synchronous=NORMAL")  # safe with WAL: a crash loses no committed tx
         with self.write():
-            for stmt in _SCHEMA:
+            for stmt in SCHEMA:
                 self.db.execute(stmt)
             if "versions" not in {c[1] for c in self.db.execute("PRAGMA table_info(runs)").fetchall()}:
                 self.db.execute("ALTER TABLE runs ADD COLUMN versions TEXT")
+        self.tables = {"runs", "metrics", "episodes"}
+
+    def _open_readonly(self) -> None:
+        if not self.path.exists():
+            raise CgxError(f"{self.path}: no results store here (train with `cgx run`, or name one with --db)")
+        try:
+            self.conn = sqlite3.connect(f"file:{self.path.resolve()}?mode=ro", uri=True)
+            tables = {r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+        except sqlite3.DatabaseError as err:
+            raise CgxError(f"{self.path}: not a readable SQLite results store ({err})") from None
+        if "runs" not in tables:
+            raise CgxError(f"{self.path}: not a cgx results store (no 'runs' table)")
+        self.tables = tables
+        self.db = sqlite_utils.Database(self.conn)
 
     # ------------------------------------------------------------------ plumbing
 
@@ -299,7 +237,39 @@ class Store:
         with self.write():
             self.db["runs"].update(run_id, {"status": "failed", "finished_at": now(), "error": error[:2000]})
 
+    def set_run_fields(self, run_id: int, **fields: Any) -> None:
+        """Set columns of one run row (e.g. ``error`` of an interrupted run, ``run_dir`` of a carried one)."""
+        unknown = sorted(set(fields) - set(RUN_KEYS))
+        if unknown:
+            raise KeyError(f"runs has no column {unknown[0]!r}")
+        with self.write():
+            self.db["runs"].update(run_id, fields)
+
     # ------------------------------------------------------------------ queries
+
+    def episode_count(self, run_id: int) -> int:
+        """Evaluation episodes stored for the run (every checkpoint and rule)."""
+        return int(self.db.execute("SELECT COUNT(*) FROM episodes WHERE run_id = ?", [run_id]).fetchone()[0])
+
+    def evaluations(self) -> dict[tuple[int, int], dict[int, tuple[int, float]]]:
+        """{(run id, deterministic 0/1): {checkpoint: (episodes, success rate)}} of every evaluation."""
+        out: dict[tuple[int, int], dict[int, tuple[int, float]]] = {}
+        for run_id, det, ckpt, n, succ in self.db.execute(
+                """SELECT run_id, deterministic, checkpoint, COUNT(*), AVG(success) FROM episodes
+                   GROUP BY run_id, deterministic, checkpoint""").fetchall():
+            out.setdefault((run_id, int(det)), {})[int(ckpt)] = (n, succ)
+        return out
+
+    def latest_metric(self, run_ids: Iterable[int], name: str) -> dict[int, float]:
+        """{run id: the value of metric ``name`` at the run's last update that logged it}."""
+        ids = list(run_ids)
+        if not ids:
+            return {}
+        marks = ", ".join("?" * len(ids))
+        return dict(self.db.execute(
+            f"""SELECT run_id, value FROM metrics m WHERE name = ? AND run_id IN ({marks})
+                AND "update" = (SELECT MAX("update") FROM metrics m2 WHERE m2.run_id = m.run_id
+                AND m2.name = m.name)""", [name, *ids]).fetchall())
 
     def select_runs(self, *, task: Iterable[str] | None = None, method: Iterable[str] | None = None,
                     variant: Iterable[str] | None = None, seed: Iterable[int] | None = None,
@@ -321,8 +291,6 @@ class Store:
     def runs_df(self, with_config: bool = False):
         """All runs as a DataFrame (``config_json`` only with ``with_config``), plus the latest
         training ``success_rate`` metric as ``train_success``."""
-        import pandas as pd
-
         cols = ", ".join(f"r.{k}" for k in RUN_KEYS) + (", r.config_json" if with_config else "")
         sql = f"""SELECT {cols}, (SELECT m.value FROM metrics m WHERE m.run_id = r.id AND m.name = 'success_rate'
                   ORDER BY m."update" DESC LIMIT 1) AS train_success FROM runs r ORDER BY r.id"""
@@ -333,8 +301,6 @@ class Store:
 
     def metrics_df(self, names: Iterable[str] | None = None, run_ids: Iterable[int] | None = None):
         """Long table: run_id, task, method, variant, seed, profile, update, name, value."""
-        import pandas as pd
-
         where, args = [], []
         if names is not None:
             names = list(names)
@@ -358,14 +324,9 @@ class Store:
         ``latest_only``: for each run, only the episodes of its highest evaluated checkpoint.
         ``expand_extras``: task extras (``extras_json``) become columns (NaN where a task lacks them).
         """
-        import pandas as pd
-
         where = []
         if deterministic is not None:
             where.append(f"e.deterministic = {int(bool(deterministic))}")
-        if latest_only:
-            where.append("e.checkpoint = (SELECT MAX(e2.checkpoint) FROM episodes e2 WHERE e2.run_id = e.run_id"
-                         " AND e2.deterministic = e.deterministic)")
         sql = f"""SELECT e.run_id, r.task, r.method, r.variant, r.seed, r.profile, r.status, e.checkpoint,
                   e.episode, e.outcome, e.success, e.completion_time, e.final_distance, e.max_tilt,
                   e.displacement, e.deterministic, e.extras_json
@@ -373,6 +334,8 @@ class Store:
                   {"WHERE " + " AND ".join(where) if where else ""}
                   ORDER BY e.run_id, e.checkpoint, e.deterministic, e.episode"""
         df = pd.read_sql_query(sql, self.db.conn)
+        if latest_only:
+            df = df[latest_checkpoint_rows(df)].reset_index(drop=True)
         for col in ("completion_time", "final_distance", "max_tilt", "displacement"):
             df[col] = df[col].astype(float)  # NULL (NaN at write) -> NaN, never an object column of None
         if expand_extras and len(df):
@@ -385,142 +348,3 @@ class Store:
                         df[col] = extras[col]
         return df
 
-    EXPORT_TABLES = {"runs": "id", "metrics": 'run_id, "update", name',
-                     "episodes": "run_id, checkpoint, deterministic, episode"}
-
-    def export_csv(self, out_dir: str | Path, tables: list[str] | None = None,
-                   metrics_filter: Any = None, gzip: list[str] | None = None) -> list[Path]:
-        """Write the raw tables (default all: runs.csv, metrics.csv, episodes.csv) into ``out_dir``;
-        ``metrics_filter`` (DataFrame -> DataFrame) picks the metrics rows written.
-
-        A table named in ``gzip`` is written as ``<table>.csv.gz`` instead (about 6x smaller for
-        metrics, the table that outgrows a commit), with the gzip header's time set to 0 so the same
-        rows give the same bytes; the other form of a written table is removed, so the folder never
-        holds both."""
-        import pandas as pd
-
-        tables = list(tables or self.EXPORT_TABLES)
-        gzip = list(gzip or [])
-        for flag, names in (("--table", tables), ("--gzip", gzip)):
-            unknown = [t for t in names if t not in self.EXPORT_TABLES]
-            if unknown:
-                raise CgxError(f"{flag} {unknown[0]!r}: no such table (known: {', '.join(self.EXPORT_TABLES)})")
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        paths = []
-        for table in tables:
-            order = self.EXPORT_TABLES[table]
-            df = pd.read_sql_query(f"SELECT * FROM {table} ORDER BY {order}", self.db.conn)
-            if table == "metrics" and metrics_filter is not None:
-                df = metrics_filter(df)
-            packed = table in gzip
-            path = out / (f"{table}.csv.gz" if packed else f"{table}.csv")
-            tmp = path.with_name(path.name + ".tmp")
-            df.to_csv(tmp, index=False, compression={"method": "gzip", "mtime": 0} if packed else None)
-            tmp.replace(path)
-            (out / (f"{table}.csv" if packed else f"{table}.csv.gz")).unlink(missing_ok=True)
-            paths.append(path)
-        return paths
-
-    @staticmethod
-    def export_file(folder: str | Path, table: str) -> Path | None:
-        """The file of ``table`` in an export folder: ``<table>.csv`` or ``<table>.csv.gz``
-        (None if neither); both there is an error, since either could be the stale one."""
-        plain, packed = Path(folder) / f"{table}.csv", Path(folder) / f"{table}.csv.gz"
-        if plain.is_file() and packed.is_file():
-            raise CgxError(f"{plain} and {packed.name}: both are there; keep one (a later `cgx db export` "
-                           "writes one and removes the other)")
-        return plain if plain.is_file() else packed if packed.is_file() else None
-
-    def import_csv(self, in_dir: str | Path) -> dict[str, int]:
-        """Load an :meth:`export_csv` folder into this store; returns the rows added per table.
-
-        Why: the store is a build output (gitignored, lost with its machine), while an export is small
-        enough to commit. Importing it into a fresh store gives back every run, episode and metric it
-        holds, ids included, so reports regenerate and ``cgx run`` skips the finished runs (their
-        config hashes are in the rows). ``runs.csv`` is required, ``metrics.csv`` and ``episodes.csv``
-        are read when present; any of them may be gzipped (``<table>.csv.gz``). All or nothing: a run
-        whose id or (config_hash, seed) is already in the store, or a row naming a run that is in
-        neither, stops the import before anything is written.
-        """
-        import csv
-        import gzip
-
-        folder = Path(in_dir)
-        if self.export_file(folder, "runs") is None:
-            raise CgxError(f"{folder / 'runs.csv'}: no such file (give the folder `cgx db export --csv` wrote)")
-        tables: dict[str, list[dict]] = {}
-        files: dict[str, Path] = {}
-        for table in self.EXPORT_TABLES:
-            path = self.export_file(folder, table)
-            if path is None:
-                continue
-            files[table] = path
-            info = {c[1]: c for c in self.db.execute(f"PRAGMA table_info({table})").fetchall()}
-            opener = gzip.open if path.suffix == ".gz" else open
-            try:
-                with opener(path, "rt", newline="") as fh:
-                    reader = csv.DictReader(fh)
-                    header = reader.fieldnames or []
-                    unknown = [h for h in header if h not in info]
-                    if unknown:
-                        raise CgxError(f"{path}: unknown column {unknown[0]!r} for table {table}")
-                    missing = [c for c, (_, _, _, notnull, default, pk) in info.items()
-                               if (notnull or pk) and default is None and c not in header]
-                    if missing:
-                        raise CgxError(f"{path}: missing column {missing[0]!r}")
-                    rows = []
-                    for line, raw in enumerate(reader, start=2):
-                        try:
-                            rows.append({k: _cell(v, info[k]) for k, v in raw.items()})
-                        except ValueError as err:
-                            raise CgxError(f"{path}, line {line}: {err}") from None
-            except (OSError, EOFError, UnicodeDecodeError) as err:  # a truncated or foreign .gz, a binary file
-                raise CgxError(f"{path}: unreadable ({err})") from None
-            tables[table] = rows
-        runs = tables["runs"]
-        ids = {int(r["id"]) for r in runs}
-        with self.write():
-            for r in runs:
-                clash = list(self.db.execute("SELECT id FROM runs WHERE id = ? OR (config_hash = ? AND seed = ?)",
-                                             [r["id"], r["config_hash"], r["seed"]]).fetchall())
-                if clash:
-                    raise CgxError(f"{files['runs']}: run {r['id']} ({r['task']} {r['method']} "
-                                   f"{r['variant'] or '-'} seed {r['seed']}) clashes with run {clash[0][0]} "
-                                   f"already in {self.path}; import into a fresh store (--db NEW.sqlite)")
-            known = ids | {int(x[0]) for x in self.db.execute("SELECT id FROM runs").fetchall()}
-            for table in ("metrics", "episodes"):
-                stray = next((r["run_id"] for r in tables.get(table, []) if r["run_id"] not in known), None)
-                if stray is not None:
-                    raise CgxError(f"{files[table]}: run_id {stray} is in no {files['runs'].name} row")
-            for table, rows in tables.items():
-                if rows:
-                    self.db[table].insert_all(rows, batch_size=2000)
-        return {table: len(rows) for table, rows in tables.items()}
-
-
-def _cell(text: str, column: tuple) -> Any:
-    """One CSV cell as the value its column holds (``column``: a PRAGMA table_info row).
-
-    An empty cell is NULL, except in a NOT NULL text column with a default ('' for ``variant``),
-    where pandas wrote '' as an empty cell too.
-    """
-    _, name, kind, notnull, default, _ = column
-    if text == "":
-        if notnull and default is not None and kind.upper() == "TEXT":
-            return default.strip("'")
-        if notnull:
-            raise ValueError(f"empty {name!r}")
-        return None
-    kind = kind.upper()
-    try:
-        if kind == "INTEGER":
-            f = float(text)
-            if not f.is_integer():
-                raise ValueError
-            return int(f)
-        if kind == "REAL":
-            return float(text)
-    except ValueError:
-        raise ValueError(f"{name!r} = {text!r} is not {kind.lower()}") from None
-    return text
