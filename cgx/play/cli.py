@@ -158,3 +158,6 @@ def register(app: typer.Typer) -> None:
     app.command("play")(play_cmd)
     app.command("demo")(demo_cmd)
     report_app.command("goals")(goals_cmd)
+    # listed before `all`, where `cgx report --help` has always shown it
+    commands = report_app.registered_commands
+    commands.insert(next(i for i, c in enumerate(commands) if c.name == "all"), commands.pop())
