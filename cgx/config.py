@@ -256,6 +256,17 @@ class EvaluationConfig:
 
 
 @dataclass
+class LoggingConfig:
+    """Where rsl_rl writes its training logs: TensorBoard (beside the checkpoints), W&B or Neptune.
+
+    Not part of a run's identity: the logger does not change a run's numbers, so changing it gives
+    no new config hash and no new run folder (as the thread counts and evaluation episodes)."""
+
+    logger: Literal["tensorboard", "wandb", "neptune"] = "tensorboard"
+    project: str | None = None  # the W&B or Neptune project (rsl_rl's wandb_project / neptune_project)
+
+
+@dataclass
 class PathsConfig:
     runs: str = "runs"
     db: str = "results.sqlite"
@@ -289,6 +300,7 @@ class Config:
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
     weights: WeightsConfig = field(default_factory=WeightsConfig)
     paths: PathsConfig = field(default_factory=PathsConfig)
+    logging: LoggingConfig = field(default_factory=LoggingConfig)
     ablations: dict[str, AblationConfig] = field(default_factory=dict)
     source: str = field(default=DEFAULT_CONFIG, metadata={"internal": True})
 

@@ -8,32 +8,37 @@ from __future__ import annotations
 
 import json
 import shutil
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import List, Optional
 
 import typer
 from rich.markup import escape
 
-from cgx.console import console, fail, print_json, user_errors
+from cgx.config import Config, from_raw
+from cgx.console import console, fail, print_json, raw_config, user_errors
 
 db_app = typer.Typer(help="The results store (results.sqlite).", no_args_is_help=True)
 
 
-def _base_raw(ctx: typer.Context) -> tuple[dict, str]:
-    """The raw experiments.yaml tree with the global --set overrides, validated; and its file name."""
-    from cgx.config import from_raw
-    from cgx.console import raw_config
+@dataclass(frozen=True)
+class BaseConfig:
+    """experiments.yaml with the global --set overrides: the raw tree (the sweep applies each
+    variant's overrides to it), the file's name, and the tree parsed and checked once."""
 
+    raw: dict
+    source: str
+    cfg: Config
+
+    def paths(self, runs_dir: Optional[Path], db: Optional[Path]) -> tuple[Path, Path]:
+        """(runs root, store): the options where given, else the config's paths."""
+        return Path(runs_dir or self.cfg.paths.runs), Path(db or self.cfg.paths.db)
+
+
+def _base(ctx: typer.Context) -> BaseConfig:
+    """The base config; a bad file or --set fails here, before anything else."""
     raw, source = raw_config(ctx)
-    from_raw(raw, source)  # validate now: a bad file or --set fails before anything else
-    return raw, source
-
-
-def _paths(raw: dict, source: str, runs_dir: Optional[Path], db: Optional[Path]) -> tuple[Path, Path]:
-    from cgx.config import from_raw
-
-    cfg = from_raw(raw, source)
-    return Path(runs_dir or cfg.paths.runs), Path(db or cfg.paths.db)
+    return BaseConfig(raw, source, from_raw(raw, source))
 
 
 def _existing_store(ctx: typer.Context, db: Optional[Path]):
@@ -41,8 +46,7 @@ def _existing_store(ctx: typer.Context, db: Optional[Path]):
     from cgx.store import Store
 
     if db is None:
-        raw, source = _base_raw(ctx)
-        _, db = _paths(raw, source, None, None)
+        _, db = _base(ctx).paths(None, None)
     if not Path(db).exists():
         raise CgxError(f"no results store at {db} (train with `cgx run`, or give --db FILE)")
     return Store(db)
@@ -83,9 +87,39 @@ def _ensure_assets(specs) -> None:
             console.print(f"assets: built {', '.join(built)} into {cfg.assets.out}", highlight=False, soft_wrap=True)
 
 
+@dataclass(frozen=True)
+class RunSelection:
+    """Which runs a `cgx run` makes: tasks x (methods or ablations) x variants (``grid``) x seeds."""
+
+    tasks: list[str]
+    methods: list[str]
+    ablations: list[str]
+    seeds: Optional[int] = None  # 0..N-1
+    seed_list: Optional[str] = None  # "0,1,2"
+    profile: Optional[str] = None
+    grid: list[str] = field(default_factory=list)  # --set KEY=a,b,c
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How a `cgx run` runs them, where it writes, and what it prints."""
+
+    jobs: Optional[int] = None
+    executor: str = "local"
+    runs_dir: Optional[Path] = None
+    db: Optional[Path] = None
+    force: bool = False
+    no_eval: bool = False
+    dry_run: bool = False
+    slurm_partition: Optional[str] = None
+    slurm_time_min: int = 24 * 60
+    slurm_cpus: int = 2
+    as_json: bool = False
+    time_limit: Optional[str] = None
+
+
 @user_errors
-def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor, runs_dir, db, force, no_eval,
-         grid, dry_run, slurm_partition, slurm_time_min, slurm_cpus, as_json, time_limit=None):
+def _run(ctx, sel: RunSelection, opts: RunOptions):
     import time
 
     from cgx.errors import CgxError
@@ -93,35 +127,32 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
     from cgx.experiments.identity import git_info
     from cgx.experiments.sweep import parse_duration, parse_seeds, plan_runs
 
-    deadline = time.time() + parse_duration(time_limit) if time_limit is not None else None
+    deadline = time.time() + parse_duration(opts.time_limit) if opts.time_limit is not None else None
 
-    if executor not in EXECUTORS:
-        raise CgxError(f"--executor {executor!r}: must be one of {', '.join(EXECUTORS)}")
-    if jobs is not None and jobs < 1:
-        raise CgxError(f"--jobs {jobs}: must be at least 1")
-    if executor == "slurm" and shutil.which("sbatch") is None:
+    if opts.executor not in EXECUTORS:
+        raise CgxError(f"--executor {opts.executor!r}: must be one of {', '.join(EXECUTORS)}")
+    if opts.jobs is not None and opts.jobs < 1:
+        raise CgxError(f"--jobs {opts.jobs}: must be at least 1")
+    if opts.executor == "slurm" and shutil.which("sbatch") is None:
         raise CgxError("--executor slurm: sbatch is not on PATH (run on a Slurm login node; "
                        "--executor submitit-local runs the same path on this machine)")
-    raw, source = _base_raw(ctx)
-    runs_root, db_path = _paths(raw, source, runs_dir, db)
-    from cgx.config import from_raw
-
-    base = from_raw(raw, source)
-    seed_values = parse_seeds(seeds, seed_list, base.seeds)
-    specs = plan_runs(raw, source, tasks=task, methods=method, ablations=ablation, seeds=seed_values,
-                      profile=profile, grid=grid, runs_root=runs_root)
+    base = _base(ctx)
+    runs_root, db_path = base.paths(opts.runs_dir, opts.db)
+    seed_values = parse_seeds(sel.seeds, sel.seed_list, base.cfg.seeds)
+    specs = plan_runs(base.raw, base.source, tasks=sel.tasks, methods=sel.methods, ablations=sel.ablations,
+                      seeds=seed_values, profile=sel.profile, grid=sel.grid, runs_root=runs_root, base=base.cfg)
     # A folder may hold only one config: check them all before anything is written.
     for s in specs:
         meta = Path(s.run_dir) / "run.json"
-        if meta.exists() and not force:
+        if meta.exists() and not opts.force:
             old = json.loads(meta.read_text()).get("config_hash")
             if old != s.config_hash:
                 raise CgxError(f"{s.run_dir} holds a run with another config (hash {old}, this one "
                                f"{s.config_hash}); use another --runs-dir, or --force to replace it")
-    if dry_run:
+    if opts.dry_run:
         rows = [{"key": s.key, "config_hash": s.config_hash, "updates": s.total_updates, "run_dir": s.run_dir,
                  "overrides": s.variant_overrides()} for s in specs]
-        if as_json:
+        if opts.as_json:
             print_json(rows)
         else:
             for r in rows:
@@ -143,10 +174,10 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
             run_id, action = store.register_run(
                 task=s.task, method=s.method, variant=s.variant, seed=s.seed, profile=s.profile,
                 config=store_config(s), config_hash=s.config_hash, total_updates=s.total_updates,
-                run_dir=s.run_dir, force=force)
+                run_dir=s.run_dir, force=opts.force)
             s.run_id, s.git_commit, s.git_dirty = run_id, commit, dirty
             if action == "skip":
-                if no_eval or store.episode_count(run_id):
+                if opts.no_eval or store.episode_count(run_id):
                     skipped.append(s)
                     continue
                 # finished with --no-eval before: training returns at once, then it is evaluated
@@ -157,18 +188,19 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
         console.print(f"{s.key}: finished before (config {s.config_hash}), skipped; --force re-runs it",
                       highlight=False, soft_wrap=True)
     results = []
+    jobs = opts.jobs
     if todo and jobs is None:
         from cgx.experiments.executors import auto_jobs
 
-        jobs = auto_jobs(todo) if executor == "local" else len(todo)  # Slurm: every array task at once
-        if jobs > 1 and executor == "local" and not as_json:
+        jobs = auto_jobs(todo) if opts.executor == "local" else len(todo)  # Slurm: every array task at once
+        if jobs > 1 and opts.executor == "local" and not opts.as_json:
             console.print(f"{len(todo)} runs to do: {jobs} at a time (--jobs {jobs}; the cores at the profile's "
                           f"thread counts each)", highlight=False, soft_wrap=True)
     if todo:
         info = [{"run_id": s.run_id, "key": s.key, "total_updates": s.total_updates} for s in todo]
-        slurm = {"partition": slurm_partition, "timeout_min": slurm_time_min, "cpus_per_task": slurm_cpus}
+        slurm = {"partition": opts.slurm_partition, "timeout_min": opts.slurm_time_min, "cpus_per_task": opts.slurm_cpus}
         with SweepProgress(db_path, info) as prog:
-            results = execute(todo, db_path, executor=executor, jobs=jobs, no_eval=no_eval,
+            results = execute(todo, db_path, executor=opts.executor, jobs=jobs, no_eval=opts.no_eval,
                               folder=runs_root / ".submitit", slurm=slurm, poll=prog.poll, deadline=deadline)
     signalled = any(r.get("stopped_by") == "SIGTERM" for r in results)
     later = [r for r in results if r["status"] in ("stopped", "not started")]  # --time-limit: the next run's
@@ -181,7 +213,7 @@ def _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor,
                "not_started": sum(r["status"] == "not started" for r in later),
                "results": [{k: v for k, v in r.items() if k != "eval"} | (
                    {"eval_success_rate": r["eval"]["success_rate"]} if "eval" in r else {}) for r in results]}
-    if as_json:
+    if opts.as_json:
         print_json(summary)
     else:
         console.print(f"{summary['trained']} trained, {summary['skipped']} skipped, {summary['failed']} failed "
@@ -423,8 +455,9 @@ def register(app: typer.Typer) -> None:
 
         Here --set KEY=a,b,c makes variants (one run per value, a grid over several keys); the global `cgx --set KEY=VALUE run ...` changes the base config instead.
         """
-        _run(ctx, task, method, ablation, seeds, seed_list, profile, jobs, executor, runs_dir, db, force, no_eval,
-             grid, dry_run, slurm_partition, slurm_time_min, slurm_cpus, as_json, time_limit)
+        _run(ctx, RunSelection(task, method, ablation, seeds, seed_list, profile, grid),
+             RunOptions(jobs, executor, runs_dir, db, force, no_eval, dry_run, slurm_partition, slurm_time_min,
+                        slurm_cpus, as_json, time_limit))
 
     @app.command("eval")
     def eval_(
@@ -541,8 +574,7 @@ def register(app: typer.Typer) -> None:
             from cgx.store import carry as store_carry
             from cgx.store import Store
 
-            raw, source = _base_raw(ctx)
-            runs_root, db_path = _paths(raw, source, runs_dir, db)
+            runs_root, db_path = _base(ctx).paths(runs_dir, db)
             if Store.export_file(csv, "runs") is None:
                 raise CgxError(f"{Path(csv) / 'runs.csv'}: no such file (give the folder `cgx db export --csv` wrote)")
             plan = carry_mod.plan_import(csv, runs_root)  # checked before the store is touched

@@ -59,9 +59,10 @@ def cap_threads(spec: RunSpec, limit: int) -> RunSpec:
     """A copy of ``spec`` whose profile uses at most ``limit`` torch and MuJoCo threads."""
     spec = copy.deepcopy(spec)
     prof = spec.raw.setdefault("profiles", {}).setdefault(spec.profile, {})
+    parsed = spec.config().profiles[spec.profile]  # the copy's own
     for key in ("torch_threads", "sim_threads"):
-        current = prof.get(key, spec.config().profiles[spec.profile].__dict__[key])
-        prof[key] = max(1, min(int(current), limit))
+        prof[key] = max(1, min(int(prof.get(key, getattr(parsed, key))), limit))
+        setattr(parsed, key, prof[key])  # the raw tree and its parsed config stay one
     return spec
 
 

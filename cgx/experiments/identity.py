@@ -62,7 +62,17 @@ class RunSpec:
         return "/".join(parts)
 
     def config(self) -> Config:
-        return from_raw(self.raw, self.source)
+        """The typed config of ``raw``, parsed once (kept outside the fields: a worker gets the raw
+        tree in the spec's JSON and parses it there)."""
+        cfg = self.__dict__.get("_config")
+        if cfg is None:
+            cfg = self.__dict__["_config"] = from_raw(self.raw, self.source)
+        return cfg
+
+    def with_config(self, cfg: Config) -> "RunSpec":
+        """This spec with ``cfg`` as its parsed config (``cfg`` must be ``raw`` parsed)."""
+        self.__dict__["_config"] = cfg
+        return self
 
     def identity(self) -> dict:
         """The part of the run that its hash covers (see module docstring)."""

@@ -24,7 +24,7 @@ import itertools
 from pathlib import Path
 from typing import Any, Callable
 
-from cgx.config import ConfigError, apply_overrides, from_raw, parse_override
+from cgx.config import Config, ConfigError, apply_overrides, from_raw, parse_override
 from cgx.errors import CgxError
 from cgx.experiments.identity import RunSpec, config_hash, identity_dict, run_dir_for
 
@@ -146,12 +146,14 @@ def default_build_train_cfg(method: str, profile: Any, overrides: dict, weights:
 def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: list[str] | None,
               ablations: list[str] | None, seeds: list[int], profile: str | None, grid: list[str],
               runs_root: str | Path, build_train_cfg: Callable[..., dict] | None = None,
-              known_tasks: list[str] | None = None) -> list[RunSpec]:
-    """Expand the selection into validated, hashed RunSpecs (nothing is written)."""
+              known_tasks: list[str] | None = None, base: Config | None = None) -> list[RunSpec]:
+    """Expand the selection into validated, hashed RunSpecs (nothing is written). ``base``: the
+    typed config of ``base_raw`` where the caller has parsed it already. Each spec carries the
+    typed config of its variant (:meth:`RunSpec.config`), parsed here once."""
     from cgx.sim.tasks import TASKS
 
     build = build_train_cfg or default_build_train_cfg
-    base = from_raw(base_raw, source)
+    base = base if base is not None else from_raw(base_raw, source)
     profile = profile or base.profile
     if profile not in base.profiles:
         raise ConfigError(source, "profile", profile, f"no such profile (known: {', '.join(base.profiles)})")
@@ -196,9 +198,9 @@ def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: 
             cfg_over, method_over = split_overrides(overrides)
             raw = apply_overrides(base_raw, cfg_over, file=f"ablations.{ablation}" if ablation else "--set")
             raw["profile"] = profile
-            # absolute (not part of the hash): `cgx eval` / `cgx play` may run from another directory
-            raw.setdefault("assets", {})["out"] = str(Path(from_raw(raw, source).assets.out).resolve())
             cfg = from_raw(raw, source)
+            # absolute (not part of the hash): `cgx eval` / `cgx play` may run from another directory
+            cfg.assets.out = raw.setdefault("assets", {})["out"] = str(Path(cfg.assets.out).resolve())
             prof = cfg.profiles[profile]
             try:
                 train_cfg = build(method, prof, method_over, weights=cfg.weights)
@@ -220,5 +222,5 @@ def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: 
                     specs.append(RunSpec(task=task, method=method, variant=variant, seed=seed, profile=profile,
                                          raw=raw, source=source, config_overrides=cfg_over,
                                          method_overrides=method_over, train_cfg=train_cfg, config_hash=h,
-                                         run_dir=str(run_dir), total_updates=prof.updates))
+                                         run_dir=str(run_dir), total_updates=prof.updates).with_config(cfg))
     return specs

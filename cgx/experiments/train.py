@@ -21,7 +21,6 @@ are dropped and re-done, so a kill -9 at any point leaves no duplicate and no ga
 from __future__ import annotations
 
 import contextlib
-import copy
 import fcntl
 import json
 import os
@@ -37,6 +36,7 @@ import yaml
 from cgx.contracts import GROUP_NAMES as GROUPS
 from cgx.contracts import OUTCOMES
 from cgx.errors import CgxError
+from cgx.rl.methods import with_logger
 from cgx.experiments import checkpoints as ck
 from cgx.experiments.identity import RunSpec
 from cgx.store import Store, now
@@ -433,7 +433,7 @@ def _train(spec: RunSpec, db_path: str | Path, *, env_factory: Callable | None =
             print(f"# {now()} {'resume from update ' + str(start) if start else 'start'}: {spec.key} "
                   f"({spec.config_hash})", flush=True)
             env = build_env(spec.task, cfg, prof.num_envs, spec.seed, env_factory)
-            train_cfg = copy.deepcopy(spec.train_cfg)
+            train_cfg = with_logger(spec.train_cfg, cfg.logging.logger, cfg.logging.project)
             runner = OnPolicyRunner(env, train_cfg, log_dir=str(run_dir / "tb"), device="cpu")
             # The git state of cgx's tree (not of the site-packages rsl_rl lives in) next to the TB logs.
             runner.logger.git_status_repos = [str(Path(__file__).resolve())]

@@ -149,6 +149,20 @@ def network_cfgs(profile: Any) -> tuple[dict, dict]:
     return actor, critic
 
 
+# rsl_rl's logger settings: chosen per machine (cgx.config.LoggingConfig), never part of a run
+LOGGING_KEYS = ("logger", "wandb_project", "neptune_project")
+
+
+def with_logger(train_cfg: Mapping[str, Any], logger: str, project: str | None = None) -> dict:
+    """A copy of ``train_cfg`` for the runner that trains it, writing its logs with ``logger``
+    (tensorboard, wandb or neptune; ``project``: the W&B or Neptune project)."""
+    cfg = copy.deepcopy(dict(train_cfg))
+    cfg["logger"] = logger
+    if project is not None and logger in ("wandb", "neptune"):
+        cfg[f"{logger}_project"] = project
+    return cfg
+
+
 def build_train_cfg(method: str, profile: Any, overrides: Mapping[str, Any] | None = None,
                     weights: Any = None) -> dict:
     """The complete rsl_rl ``OnPolicyRunner`` train_cfg for ``method`` under ``profile``.
@@ -190,7 +204,7 @@ def build_train_cfg(method: str, profile: Any, overrides: Mapping[str, Any] | No
         "algorithm": algorithm,
         "actor": actor,
         "critic": critic,
-        "logger": "tensorboard",
+        "logger": "tensorboard",  # as every run was hashed; the runner gets the configured one (with_logger)
         "check_for_nan": True,
         "torch_compile_mode": None,
         "method": method,
@@ -203,6 +217,9 @@ def build_train_cfg(method: str, profile: Any, overrides: Mapping[str, Any] | No
 
 def _set_dotted(cfg: dict, key: str, value: Any) -> None:
     parts = key.split(".")
+    if parts[0] in LOGGING_KEYS:
+        raise CgxError(f"override {key} = {value!r}: the logger does not change a run's numbers, so it is no "
+                       f"variant; choose it for every run with the global `cgx --set logging.logger={value} run ...`")
     # Short form for the algorithm's own keys: "advantage_mix" means "algorithm.advantage_mix".
     if parts[0] not in cfg and parts[0] in cfg["algorithm"]:
         parts = ["algorithm", *parts]
