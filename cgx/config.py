@@ -206,13 +206,13 @@ class ProfileConfig:
     std_range: list[float] | None = None
     """[min, max] the actor's action std is clamped to (rsl_rl's GaussianDistribution.std_range; None:
     unclamped). Why: with the entropy bonus the std grows once the task head leads, and training
-    success falls with it (reports/tuning.md, third pass, point 2)."""
+    success falls with it (reports/tuning.md)."""
     std_schedule: dict[str, Any] | None = None
     """The actor's action std as a schedule of the update counter (a cgx.contracts.schedules spec, e.g.
     ``{kind: linear, from: 0.2, to: 0.05, start: 0.5, end: 0.9, unit: fraction}``); the std is then
     set, not learned. None: learned (and clamped to ``std_range``). Why: a policy trained at a fixed
     std 0.2 can come to rely on that noise (chairs: 28 % sampled against 8.5 % with the mean action,
-    reports/tuning.md, sixth pass); annealing it makes the mean action the policy being trained."""
+    reports/tuning.md); annealing it makes the mean action the policy being trained."""
     actor_output_init_gain: float | None = None
     """Scale of the actor's output layer at init, bias zeroed (None: rsl_rl's init)."""
     obs_history: int | None = None
@@ -221,7 +221,7 @@ class ProfileConfig:
     an update on 2 cores. The critic sees the current privileged observation either way. Why: the
     chair policy stalls on a leg with its mean action and needs its noise to re-hook, and the paper
     credits its policy's recovery after a missed hook to memory. Tried once (4 frames, chairs, run
-    42): 2.0 % against 7.5 % with one frame, so the cpu profile keeps one (reports/tuning.md, ninth pass)."""
+    42): 2.0 % against 7.5 % with one frame, so the cpu profile keeps one (reports/tuning.md)."""
     terminal_bootstrap_groups: list[str] = field(default_factory=list)
     """Multi-critic heads that bootstrap at every episode end, not only at time-outs. Single-critic
     methods have no per-group head, so for them this does not apply."""
@@ -251,7 +251,7 @@ class EvaluationConfig:
     seed_offset: int = 10_000
     # `cgx run` evaluates a second time with sampled actions (the other rule), so both are in the
     # store while the checkpoint is at hand: one policy scored 37.5 % with the mean action and
-    # 94.5 % sampling (box PPO+WS seed 3, reports/tuning.md, seventh pass).
+    # 94.5 % sampling (box PPO+WS seed 3, reports/tuning.md).
     also_stochastic: bool = False
 
 

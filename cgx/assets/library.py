@@ -1,4 +1,4 @@
-"""Build, cache and load asset sets (the "Assets on disk" contract in notes/interfaces.md).
+"""Build, cache and load asset sets: the folders the sim loads objects from.
 
 A set is a folder ``DIR/<set>/`` of object folders plus ``manifest.json``. Building is:
 config -> :class:`ObjectSpec` per object (cheap, in this process) -> one worker task per object that

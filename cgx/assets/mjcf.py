@@ -1,4 +1,4 @@
-"""ObjectSpec -> standalone MJCF text (the ``object.xml`` contract in notes/interfaces.md).
+"""ObjectSpec -> standalone MJCF text (each object's ``object.xml``, which the sim loads).
 
 The file loads with ``mujoco.MjModel.from_xml_path`` as is: a floor named ``floor``, the object's
 root body ``object`` (free joint ``object_free`` for free objects), collision geoms with explicit

@@ -23,13 +23,14 @@ import warnings
 from pathlib import Path
 from typing import Any, Sequence
 
+import numpy as np
+import torch
+
 from cgx.errors import CgxError
 
 
 def flat_obs(policy: Any, obs: Any):
     """The actor's input as one tensor: its observation groups concatenated in its own order."""
-    import torch
-
     return torch.cat([obs[g] for g in policy.obs_groups], dim=-1).float()
 
 
@@ -37,8 +38,6 @@ def export_policy(policy: Any, out_dir: str | Path, name: str = "policy", obs_hi
     """Write ``<name>.pt`` (TorchScript), ``<name>.onnx`` (one file, opset 18) and ``<name>.json``
     (inputs, outputs, sizes; ``obs_history``: the frames the input stacks, so a deployment can
     build it). Returns the paths by kind."""
-    import torch
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = {"torchscript": out / f"{name}.pt", "onnx": out / f"{name}.onnx", "meta": out / f"{name}.json"}
@@ -82,9 +81,8 @@ def export_policy(policy: Any, out_dir: str | Path, name: str = "policy", obs_hi
 
 def _onnx_runner(path: Path, meta: dict):
     """A step function over the ONNX file: onnxruntime where installed, else onnx's reference
-    evaluator (pure Python, slow, but it needs nothing beyond the ``onnx`` package)."""
-    import numpy as np
-
+    evaluator (pure Python, slow, but it needs nothing beyond the ``onnx`` package). Imported here:
+    either may be missing."""
     try:
         import onnxruntime as ort
 
@@ -115,9 +113,6 @@ def roundtrip_error(policy: Any, paths: dict[str, Path], observations: Sequence[
     """Largest |action difference| of the TorchScript and ONNX files against ``policy`` (mean
     action) over a sequence of single-env observations (TensorDicts of batch size 1), replayed in
     order so that a recurrent state is carried the same way by all three."""
-    import numpy as np
-    import torch
-
     meta = json.loads(Path(paths["meta"]).read_text())
     jit = torch.jit.load(str(paths["torchscript"]))
     jit.reset()

@@ -7,11 +7,18 @@ Agg canvas: no pyplot state, no display needed.
 
 from __future__ import annotations
 
+import functools
 from contextlib import contextmanager
 from typing import Iterator, Sequence
 
+import matplotlib
 import numpy as np
 import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle, FancyArrow, Rectangle
+from matplotlib.ticker import PercentFormatter
 
 from cgx.report.names import OUTCOME_COLOURS, method_colour, outcome_name, task_name
 
@@ -39,16 +46,12 @@ STYLE = {
 
 @contextmanager
 def style() -> Iterator[None]:
-    import matplotlib
-
     with matplotlib.rc_context(STYLE):
         yield
 
 
 def styled(fn):
     """Build the figure under :data:`STYLE` (rc settings are read when artists are created)."""
-    import functools
-
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         with style():
@@ -66,17 +69,12 @@ def _heading(ax, title: str, subtitle: str) -> None:
 
 
 def new_figure(width: float, height: float):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     fig = Figure(figsize=(width, height))
     FigureCanvasAgg(fig)
     return fig
 
 
 def _percent_axis(ax, axis: str = "y") -> None:
-    from matplotlib.ticker import PercentFormatter
-
     (ax.yaxis if axis == "y" else ax.xaxis).set_major_formatter(PercentFormatter(xmax=1.0, decimals=0))
 
 
@@ -379,11 +377,6 @@ def table(header: list[str], rows: list[list[str]], title: str, group_col: int |
 def goals(paths: pd.DataFrame, goal_xy: np.ndarray, robot_pose: Sequence[float], success_radius: float, info: str):
     """Top view: goal discs on a circle (one colour each), the object's path (solid) and the base's
     path (dashed) towards each goal, the fixed start poses; a cross marks a goal not reached."""
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Circle, FancyArrow, Rectangle
-
-    import matplotlib
-
     fig = new_figure(3.6, 3.9)
     ax = fig.subplots()
     ax.grid(True, axis="both")

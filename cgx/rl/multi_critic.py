@@ -1,6 +1,6 @@
 """Multi-Critic PPO on rsl-rl-lib 5.x: one value head per reward group, per-head GAE, mixed advantages.
 
-The paper's maths (see design.md, "Multi-critic maths"):
+The paper's maths (docs/design.md, "Simulation and the learner"):
 
 - the env returns a reward per group, ``extras["reward_groups"]`` (N, G);
 - the critic is one trunk (MLP, or LSTM + MLP) that branches at its last layer into H value heads

@@ -138,7 +138,7 @@ def norm_rows(v: np.ndarray) -> np.ndarray:
     copy, which is what the reference term functions run.
 
     Why torch and not numpy's ``vecdot``: the two round alike only where torch's CPU kernel sums the
-    squares in numpy's order. On an AVX2 CPU (session 10's) torch's vectorised kernel differs by 1
+    squares in numpy's order. On an AVX2 CPU torch's vectorised kernel differs by 1
     ulp in about one row in seven, so the fast path would no longer equal the term functions. The
     torch call costs about 17 us for 512 envs against 9 us, a few calls a step of about 75 ms."""
     return torch.from_numpy(np.ascontiguousarray(v.T)).norm(dim=1).numpy()

@@ -44,7 +44,7 @@ BASE_CONTYPE = 2
 
 @dataclass(frozen=True)
 class RobotParams:
-    """Robot numbers (choices, not paper facts; see design.md "Simulation")."""
+    """Robot numbers (choices, not paper facts; see docs/design.md, "Simulation")."""
 
     base_mass: float = 50.0
     base_half_size: tuple[float, float, float] = (0.40, 0.22, 0.10)

@@ -2,7 +2,7 @@
 
 A store is described as {(task, method, variant): [per-seed episode counts]}; each seed's episodes
 are laid out deterministically, so every expected mean and std can be computed by hand. Two
-writers build the same store: raw SQL on the schema of notes/interfaces.md, and (where it exists)
+writers build the same store: raw SQL on the schema of ``cgx.store.schema``, and (where it exists)
 the experiments helper's ``cgx.store.Store``, so the reports are checked against both.
 """
 

@@ -20,7 +20,7 @@ import torch
 from cgx.sim.mdp import events, outcomes, rewards, rewards_fused
 from cgx.sim.vec_env import RewardTerm
 
-# every params dict the tasks use (task files) plus the tuning options (reports/tuning.md, first pass)
+# every params dict the tasks use (task files) plus the tuning options (cgx.sim.tasks._common.apply_task_options)
 VARIANTS = [
     ("object_velocity_to_goal", rewards.object_velocity_to_goal, {"max_speed": 1.0}),
     ("object_velocity_to_goal", rewards.object_velocity_to_goal, {"max_speed": 1.0, "min_speed": 0.0}),

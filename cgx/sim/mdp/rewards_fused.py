@@ -158,7 +158,7 @@ class RewardEvaluator:
     """Evaluates a list of reward terms, each by its kernel or generically.
 
     Which path a term takes is decided again whenever a term's function or a params value changes
-    (tuning code edits ``params`` on a live env, as reports/tuning.md's first pass did): on every
+    (tuning code may edit ``params`` on a live env): on every
     call the terms are compared with the ones of the last decision, by identity (a value replaced by an equal one re-plans,
     harmlessly; values are never compared with ``==``, which a tensor would answer elementwise).
     """

@@ -2,17 +2,19 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Callable
 
+from cgx.assets.library import load_set
 from cgx.errors import CgxError
+from cgx.sim import scene as S
+from cgx.sim.mdp import rewards as R
+from cgx.sim.vec_env import CgxVecEnv, ObjectVariant, RewardTerm
 
 
 def load_objects(root: Path, sets: list[str], names: list[str] | None = None):
     """ObjectVariants of the named asset sets (optionally only the named objects)."""
-    from cgx.assets.library import load_set
-    from cgx.sim.vec_env import ObjectVariant
-
     out = []
     for s in sets:
         out += [ObjectVariant.from_asset(a) for a in load_set(root, s)]
@@ -41,10 +43,6 @@ def apply_task_options(spec, tcfg):
     ``base_contact`` worth -``base_contact_penalty`` (1.0 unset) on every contact step.
     Why these are options and not the defaults: reports/tuning.md.
     """
-    from cgx.sim import scene as S
-    from cgx.sim.mdp import rewards as R
-    from cgx.sim.vec_env import RewardTerm
-
     if tcfg is None:
         return spec
     if tcfg.friction is not None:
@@ -77,29 +75,43 @@ def apply_task_options(spec, tcfg):
     return spec
 
 
+@dataclass(frozen=True)
+class EnvOptions:
+    """How to build a task's env beyond its config: the keyword arguments of every task's
+    ``make_env`` (and of :func:`cgx.sim.tasks.make_env`)."""
+
+    assets_root: Path | str | None = None  # default: config.assets.out
+    episode_length_s: float | None = None  # override of the task's
+    objects: list[str] | None = None  # only these object names
+    sim_threads: int | None = None  # default: the active profile's
+    object_variants: list | None = None  # a ready list of ObjectVariant, bypassing the asset library (tests)
+    obs_history: int | None = None  # default: the active profile's
+
+    @classmethod
+    def of(cls, task: str, kwargs: dict[str, Any]) -> "EnvOptions":
+        unknown = sorted(set(kwargs) - {f.name for f in fields(cls)})
+        if unknown:
+            raise CgxError(f"task {task}: no env option {unknown[0]!r} (known: {', '.join(f.name for f in fields(cls))})")
+        return cls(**kwargs)
+
+
 def build_env(task: str, spec_fn: Callable, config: Any, num_envs: int, seed: int, device: str = "cpu", *,
-              default_sets: list[str], assets_root: Path | str | None = None, episode_length_s: float | None = None,
-              objects: list[str] | None = None, sim_threads: int | None = None, object_variants: list | None = None,
-              obs_history: int | None = None):
-    """Build a task's env.
-
-    kwargs: ``assets_root`` (default ``config.assets.out``), ``episode_length_s`` (override),
-    ``objects`` (restrict to these object names), ``sim_threads`` and ``obs_history`` (default: the
-    active profile's), ``object_variants`` (a ready list of ObjectVariant, bypassing the asset library:
-    tests).
-    """
-    from cgx.sim.vec_env import CgxVecEnv
-
+              default_sets: list[str], options: EnvOptions = EnvOptions()):
+    """Build a task's env: its spec (``spec_fn``) with the config's task options, over the objects
+    of its asset sets (``default_sets`` unless the config names others)."""
     tcfg = config.tasks.get(task) if config is not None else None
     spec = apply_task_options(spec_fn(tcfg), tcfg)
+    object_variants = options.object_variants
     if object_variants is None:
         sets = list(tcfg.sets) if tcfg is not None and tcfg.sets else default_sets
-        root = Path(assets_root if assets_root is not None else config.assets.out)
-        object_variants = load_objects(root, sets, objects)
+        root = Path(options.assets_root if options.assets_root is not None else config.assets.out)
+        object_variants = load_objects(root, sets, options.objects)
     prof = config.profiles.get(config.profile) if config is not None else None
+    sim_threads = options.sim_threads
     if sim_threads is None:
         sim_threads = prof.sim_threads if prof is not None else 1
+    obs_history = options.obs_history
     if obs_history is None:  # the actor's input is part of the run, so eval and playback get it too
         obs_history = getattr(prof, "obs_history", None) or 1
     return CgxVecEnv(spec, object_variants, num_envs, seed=seed, device=device, sim_threads=sim_threads,
-                     episode_length_s=episode_length_s, obs_history=obs_history)
+                     episode_length_s=options.episode_length_s, obs_history=obs_history)

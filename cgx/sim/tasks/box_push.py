@@ -24,6 +24,7 @@ regularisation group
 from __future__ import annotations
 
 from cgx.sim.mdp import rewards as r
+from cgx.sim.tasks._common import EnvOptions, build_env
 from cgx.sim.vec_env import RewardTerm, TaskSpec
 
 
@@ -47,7 +48,7 @@ def task_spec(cfg=None) -> TaskSpec:
     return spec
 
 
-def make_env(config, num_envs: int, seed: int, device: str = "cpu", **kw):
-    from cgx.sim.tasks._common import build_env
-
-    return build_env("box_push", task_spec, config, num_envs, seed, device, default_sets=["boxes"], **kw)
+def make_env(config, num_envs: int, seed: int, device: str = "cpu", **options):
+    """The box_push env; ``options``: :class:`cgx.sim.tasks._common.EnvOptions`."""
+    return build_env("box_push", task_spec, config, num_envs, seed, device, default_sets=["boxes"],
+                     options=EnvOptions.of("box_push", options))

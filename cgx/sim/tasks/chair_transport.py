@@ -13,6 +13,7 @@ the candidates' centre, under the seat between the legs, where the hook touches 
 from __future__ import annotations
 
 from cgx.sim.tasks.box_push import reward_terms
+from cgx.sim.tasks._common import EnvOptions, build_env
 from cgx.sim.vec_env import TaskSpec
 
 
@@ -23,8 +24,7 @@ def task_spec(cfg=None) -> TaskSpec:
     return spec
 
 
-def make_env(config, num_envs: int, seed: int, device: str = "cpu", **kw):
-    from cgx.sim.tasks._common import build_env
-
-    return build_env("chair_transport", task_spec, config, num_envs, seed, device,
-                     default_sets=["chairs-procedural", "chairs-ikea-style"], **kw)
+def make_env(config, num_envs: int, seed: int, device: str = "cpu", **options):
+    """The chair_transport env; ``options``: :class:`cgx.sim.tasks._common.EnvOptions`."""
+    return build_env("chair_transport", task_spec, config, num_envs, seed, device, default_sets=["chairs-procedural", "chairs-ikea-style"],
+                     options=EnvOptions.of("chair_transport", options))

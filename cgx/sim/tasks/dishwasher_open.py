@@ -17,6 +17,7 @@ comparison of how close to its joint limits each method drives the arm).
 from __future__ import annotations
 
 from cgx.sim.tasks.box_push import reward_terms
+from cgx.sim.tasks._common import EnvOptions, build_env
 from cgx.sim.vec_env import TaskSpec
 
 
@@ -29,7 +30,7 @@ def task_spec(cfg=None) -> TaskSpec:
     return spec
 
 
-def make_env(config, num_envs: int, seed: int, device: str = "cpu", **kw):
-    from cgx.sim.tasks._common import build_env
-
-    return build_env("dishwasher_open", task_spec, config, num_envs, seed, device, default_sets=["dishwasher"], **kw)
+def make_env(config, num_envs: int, seed: int, device: str = "cpu", **options):
+    """The dishwasher_open env; ``options``: :class:`cgx.sim.tasks._common.EnvOptions`."""
+    return build_env("dishwasher_open", task_spec, config, num_envs, seed, device, default_sets=["dishwasher"],
+                     options=EnvOptions.of("dishwasher_open", options))
