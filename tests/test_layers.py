@@ -167,3 +167,40 @@ def test_relative_and_dynamic_imports_are_seen():
         "from . import scene\nfrom ..rl import methods\nimportlib.import_module('cgx.report.figures')\n",
         "cgx.sim.check"))
     assert {"cgx.sim.scene", "cgx.rl.methods", "cgx.report.figures"} <= set(found)
+
+
+
+# SQL as this code base writes it: upper-case keywords (prose says "select ... from" in lower case)
+SQL = re.compile(r"\b(SELECT\b.+\bFROM|INSERT\s+INTO|DELETE\s+FROM|UPDATE\s+\w+\s+SET|CREATE\s+TABLE|PRAGMA)\b",
+                 re.DOTALL)
+
+
+def sql_outside_the_store(sources: dict[str, tuple[str, bool]]) -> list[str]:
+    """SQL text, sqlite modules and classes named Store outside cgx/store."""
+    bad = []
+    for module, (source, is_package) in sources.items():
+        if module.startswith("cgx.store"):
+            continue
+        for node in ast.walk(ast.parse(source)):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str) and SQL.search(node.value):
+                bad.append(f"{module}:{node.lineno}: SQL {node.value.strip()[:40]!r}")
+            elif isinstance(node, ast.ClassDef) and node.name == "Store":
+                bad.append(f"{module}:{node.lineno}: class Store")
+        for line, name in imports_of(source, module, is_package):
+            if name.split(".")[0] in ("sqlite3", "sqlite_utils"):
+                bad.append(f"{module}:{line}: imports {name}")
+    return bad
+
+
+def test_no_sql_and_no_second_store_outside_the_store_package():
+    bad = sql_outside_the_store(package_sources())
+    assert not bad, "\n".join(bad)
+
+
+def test_the_sql_check_sees_a_query_a_second_store_and_sqlite():
+    sources = package_sources()
+    source, is_package = sources["cgx.experiments.cli"]
+    sources["cgx.experiments.cli"] = (source + '\nQ = "SELECT COUNT(*) FROM episodes WHERE run_id = ?"\n'
+                                      "class Store:\n    pass\nimport sqlite3\n", is_package)
+    assert len(sql_outside_the_store(sources)) == 3
+    assert not SQL.search("select the runs from the store")

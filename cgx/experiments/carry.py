@@ -11,7 +11,7 @@ import torch
 from cgx.errors import CgxError
 from cgx.experiments import checkpoints as ck
 from cgx.experiments.identity import run_dir_for
-from cgx.experiments.train import is_locked
+from cgx.experiments.lock import is_locked
 from cgx.store.carry import CARRY_DIR, Carried, carried_files, unfinished_runs
 
 

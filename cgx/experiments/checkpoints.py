@@ -14,6 +14,8 @@ import re
 from pathlib import Path
 from typing import Any
 
+import torch
+
 CHECKPOINT_NAME = re.compile(r"^model_(\d+)\.pt$")
 
 
@@ -35,8 +37,6 @@ def list_checkpoints(run_dir: str | Path) -> dict[int, Path]:
 
 
 def atomic_torch_save(obj: Any, path: str | Path) -> None:
-    import torch
-
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
@@ -49,8 +49,6 @@ def atomic_torch_save(obj: Any, path: str | Path) -> None:
 
 def load_latest(run_dir: str | Path) -> tuple[int, dict] | None:
     """The newest checkpoint that loads, as (updates, loaded dict); unreadable ones are skipped."""
-    import torch
-
     for updates, path in reversed(list_checkpoints(run_dir).items()):
         try:
             return updates, torch.load(path, weights_only=False, map_location="cpu")

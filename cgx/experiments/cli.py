@@ -2,21 +2,32 @@
 
 Thin: parse, validate everything (nothing is written before the whole selection is valid), call
 the one function that does the work, print with rich.
+
+The modules that do the work are imported inside the commands: this module is loaded on every
+``cgx`` start (``cgx --help`` stays under 1 s), and torch (training, evaluation, carried
+checkpoints: 2-4 s here) and pandas (the store: about 0.5-1 s) would cost every command that.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 import shutil
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import List, Optional
 
 import typer
+from rich import box
 from rich.markup import escape
+from rich.progress import track
+from rich.table import Table
 
 from cgx.config import Config, from_raw
 from cgx.console import console, fail, print_json, raw_config, user_errors
+from cgx.errors import CgxError
 
 db_app = typer.Typer(help="The results store (results.sqlite).", no_args_is_help=True)
 
@@ -42,7 +53,6 @@ def _base(ctx: typer.Context) -> BaseConfig:
 
 
 def _existing_store(ctx: typer.Context, db: Optional[Path]):
-    from cgx.errors import CgxError
     from cgx.store import Store
 
     if db is None:
@@ -67,8 +77,6 @@ def _ensure_assets(specs) -> None:
     A fresh checkout then runs `cgx run` directly; building here (not in each worker) keeps
     parallel runs from racing to build the same set. Up-to-date sets cost a manifest read.
     """
-    import dataclasses
-
     from cgx.assets.library import build_sets
 
     seen = set()
@@ -120,9 +128,6 @@ class RunOptions:
 
 @user_errors
 def _run(ctx, sel: RunSelection, opts: RunOptions):
-    import time
-
-    from cgx.errors import CgxError
     from cgx.experiments.executors import EXECUTORS, execute
     from cgx.experiments.identity import git_info
     from cgx.experiments.sweep import parse_duration, parse_seeds, plan_runs
@@ -164,7 +169,7 @@ def _run(ctx, sel: RunSelection, opts: RunOptions):
 
     from cgx.experiments.progress import SweepProgress
     from cgx.store import Store
-    from cgx.experiments.train import store_config
+    from cgx.experiments.identity import store_config  # not train: registering needs no torch
 
     commit, dirty = git_info()
     todo = []
@@ -234,7 +239,6 @@ def _run(ctx, sel: RunSelection, opts: RunOptions):
 
 @user_errors
 def _eval(ctx, run_ids, task, method, variant, seed, checkpoint, episodes, stochastic, num_envs, db, as_json):
-    from cgx.errors import CgxError
     from cgx.experiments.evaluate import evaluate_run
 
     with _existing_store(ctx, db) as store:
@@ -242,8 +246,6 @@ def _eval(ctx, run_ids, task, method, variant, seed, checkpoint, episodes, stoch
                                  variant=variant or None, seed=seed or None)
         if not runs:
             raise CgxError("no runs in the store match the selection (see `cgx status`)")
-        from rich.progress import track
-
         out = []
         for run in track(runs, description="evaluating", console=console, disable=as_json):
             res = evaluate_run(store, run, checkpoint=checkpoint, episodes=episodes,
@@ -260,7 +262,7 @@ def _eval(ctx, run_ids, task, method, variant, seed, checkpoint, episodes, stoch
 
 def status_rows(store) -> list[dict]:
     """One dict per run for ``cgx status``: progress, throughput, training and evaluation success."""
-    from cgx.experiments.train import is_locked
+    from cgx.experiments.lock import is_locked
 
     df = store.runs_df()
     evals = store.evaluations()  # (run, deterministic) -> {checkpoint: (episodes, success)}
@@ -305,8 +307,6 @@ def progress_rows(store, run_id: int, every: int) -> list[dict]:
     """One dict per window of ``every`` updates of run ``run_id``: the window's mean of each of
     PROGRESS_COLUMNS (outcome fractions of the training episodes that ended, the hook-to-contact-target
     distance d_ee in m, the action std, the group weights, samples/s); None where nothing was logged."""
-    from cgx.errors import CgxError
-
     if every < 1:
         raise CgxError(f"--every {every}: must be at least 1")
     if store.get_run(run_id) is None:
@@ -329,9 +329,6 @@ def progress_rows(store, run_id: int, every: int) -> list[dict]:
 
 @user_errors
 def _progress(ctx, db, run_id, every, as_json):
-    from rich import box
-    from rich.table import Table
-
     with _existing_store(ctx, db) as store:
         run = store.get_run(run_id) or {}
         rows = progress_rows(store, run_id, every)
@@ -360,10 +357,6 @@ def _progress(ctx, db, run_id, every, as_json):
 
 @user_errors
 def _status(ctx, db, task, method, status, as_json):
-    import math
-
-    from rich.table import Table
-
     with _existing_store(ctx, db) as store:
         rows = status_rows(store)
     rows = [r for r in rows if (not task or r["task"] in task) and (not method or r["method"] in method)
@@ -375,7 +368,6 @@ def _status(ctx, db, task, method, status, as_json):
                     r[k] = None
         print_json(rows)
         return
-    from rich import box
 
     profiles = sorted({r["profile"] for r in rows})
     one_profile = len(profiles) == 1
@@ -524,7 +516,6 @@ def register(app: typer.Typer) -> None:
 
         @user_errors
         def _do():
-            from cgx.experiments import carry as carry_mod
             from cgx.store import carry as store_carry
 
             thin = None
@@ -532,7 +523,11 @@ def register(app: typer.Typer) -> None:
                 from cgx.store.thin import thin_for_reports as thin
             with _existing_store(ctx, db) as store:
                 unfinished = {int(r["id"]) for r in store_carry.unfinished_runs(store)} if carry else set()
-                wanted, live = carry_mod.pick_checkpoints(store) if carry else ({}, [])
+                wanted, live = ({}, [])
+                if carry:
+                    from cgx.experiments import carry as carry_mod  # torch: only when checkpoints travel
+
+                    wanted, live = carry_mod.pick_checkpoints(store)
                 flt = thin
                 if thin is not None and unfinished:
                     def flt(df):  # a carried run's curve is thinned when it is exported finished
@@ -569,15 +564,17 @@ def register(app: typer.Typer) -> None:
 
         @user_errors
         def _do():
-            from cgx.errors import CgxError
-            from cgx.experiments import carry as carry_mod
-            from cgx.store import carry as store_carry
             from cgx.store import Store
+            from cgx.store import carry as store_carry
 
             runs_root, db_path = _base(ctx).paths(runs_dir, db)
             if Store.export_file(csv, "runs") is None:
                 raise CgxError(f"{Path(csv) / 'runs.csv'}: no such file (give the folder `cgx db export --csv` wrote)")
-            plan = carry_mod.plan_import(csv, runs_root)  # checked before the store is touched
+            plan = []
+            if (Path(csv) / store_carry.CARRY_DIR).is_dir():
+                from cgx.experiments import carry as carry_mod  # torch: only when checkpoints travel
+
+                plan = carry_mod.plan_import(csv, runs_root)  # checked before the store is touched
             created = not Path(db_path).exists()
             copied: list[Path] = []
             try:

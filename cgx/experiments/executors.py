@@ -13,7 +13,9 @@ in its config so the env's rollout uses that many), so J runs never oversubscrib
 from __future__ import annotations
 
 import copy
+import multiprocessing as mp
 import os
+import threading
 import time
 import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -21,7 +23,11 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+from cgx.errors import CgxError
+from cgx.experiments import stop as stop_flag
 from cgx.experiments.identity import RunSpec
+from cgx.experiments.lock import RunBusy, run_lock
+from cgx.experiments.stop import TimeLimitReached
 
 EXECUTORS = ("local", "slurm", "submitit-local", "submitit-debug")
 
@@ -45,7 +51,7 @@ def auto_jobs(specs: list[RunSpec], cores: int | None = None) -> int:
     Why not one run at a time with every core: a run's second thread buys little on 2 cores. Two
     1-thread box runs side by side took 1.66-1.80 s an update each, one 2-thread run alone 1.49 s,
     so the pair finished (evaluations included) in 39.8 min against 33.0 min for the one run: 1.66x
-    the runs an hour; a second pair took 47.7 min, 1.38x (reports/tuning.md, eighth pass). Why the
+    the runs an hour; a second pair took 47.7 min, 1.38x (reports/tuning.md). Why the
     thread count is the profile's and not "all the cores when a run is alone": a run's last bits
     depend on it, so a run must not change it between its start and a resume.
     """
@@ -83,17 +89,14 @@ def run_one(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: d
     A SIGTERM (:mod:`cgx.experiments.stop`) acts as a deadline that has just passed. The result's
     ``stopped_by`` says which ("time limit" or "SIGTERM") for a stopped or not-started run.
     """
-    from cgx.errors import CgxError
-    from cgx.store import Store
-    from cgx.experiments.train import RunBusy, TimeLimitReached, run_lock, train
-
     spec = RunSpec.from_json(spec_json)
     prof = spec.raw.get("profiles", {}).get(spec.profile, {})
     if "torch_threads" in prof:
         _set_thread_env(int(prof["torch_threads"]))
+    # Here, not at the top: the thread counts must be in the environment before torch (train) and
+    # numpy (the store's pandas) are imported; a spawned pool process imports this module first.
+    from cgx.store import Store
     out: dict[str, Any] = {"key": spec.key, "run_id": spec.run_id, "status": "failed", "error": None}
-    from cgx.experiments import stop as stop_flag
-
     if stop_flag.requested():
         return out | {"status": "not started", "stopped_by": "SIGTERM",
                       "error": "a SIGTERM stopped the sweep before it started"}
@@ -102,6 +105,8 @@ def run_one(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: d
                       "error": "the time limit passed before it started"}
     try:
         with run_lock(spec.run_dir):  # training, evaluation and the final status: one process at a time
+            from cgx.experiments.train import train  # torch: after the lock, so a busy run is seen at once
+
             result = train(spec, db_path, lock=False, deadline=deadline)
             out.update(result)
             if not no_eval:
@@ -141,7 +146,7 @@ def run_one(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: d
 
 
 def _mark_failed(db_path: str, run_id: int | None, msg: str) -> None:
-    from cgx.store import Store
+    from cgx.store import Store  # after the thread counts (see run_one)
 
     if run_id is None:
         return
@@ -152,9 +157,7 @@ def _mark_failed(db_path: str, run_id: int | None, msg: str) -> None:
 def _worker_init(threads: int, stop_event: Any = None) -> None:
     _set_thread_env(threads)
     if stop_event is not None:
-        from cgx.experiments.stop import install_in_worker
-
-        install_in_worker(stop_event)
+        stop_flag.install_in_worker(stop_event)
 
 
 def execute(specs: list[RunSpec], db_path: str | Path, *, executor: str = "local", jobs: int = 1,
@@ -192,8 +195,6 @@ def execute(specs: list[RunSpec], db_path: str | Path, *, executor: str = "local
 
 
 def _run_inline(payloads, db_path, no_eval, eval_kwargs, poll, poll_interval, deadline=None) -> list[dict]:
-    import threading
-
     stop = threading.Event()
 
     def ticker():
@@ -203,14 +204,12 @@ def _run_inline(payloads, db_path, no_eval, eval_kwargs, poll, poll_interval, de
             except Exception:  # noqa: BLE001 - a display glitch must not stop training
                 pass
 
-    from cgx.experiments.stop import stop_on_sigterm
-
     thread = None
     if poll:
         thread = threading.Thread(target=ticker, daemon=True)
         thread.start()
     try:
-        with stop_on_sigterm():
+        with stop_flag.stop_on_sigterm():
             results = [run_one(p, db_path, no_eval, eval_kwargs, deadline) for p in payloads]
     finally:
         stop.set()
@@ -225,14 +224,10 @@ def _run_pool(payloads, db_path, jobs, threads, no_eval, eval_kwargs, poll, poll
               worker: Callable[..., dict] | None = None, deadline: float | None = None) -> list[dict]:
     """The local executor with J > 1: a spawn process pool; ``worker`` (default :func:`run_one`)
     is a parameter for the tests."""
-    import multiprocessing as mp
-
-    from cgx.experiments.stop import stop_on_sigterm
-
     results: list[dict] = []
     ctx = mp.get_context("spawn")  # a clean interpreter: no forked torch thread pools or locks
     stop_event = ctx.Event()  # SIGTERM to this process sets it; the workers' runs stop at their next update
-    with stop_on_sigterm(stop_event), ProcessPoolExecutor(
+    with stop_flag.stop_on_sigterm(stop_event), ProcessPoolExecutor(
             max_workers=min(jobs, len(payloads)), mp_context=ctx, initializer=_worker_init,
             initargs=(threads, stop_event)) as pool:
         of = {pool.submit(worker or run_one, p, db_path, no_eval, eval_kwargs, deadline): p for p in payloads}
@@ -257,7 +252,7 @@ def _run_pool(payloads, db_path, jobs, threads, no_eval, eval_kwargs, poll, poll
 
 def _run_submitit(payloads, db_path, executor, jobs, no_eval, eval_kwargs, folder, slurm, poll,
                   poll_interval, deadline=None) -> list[dict]:
-    import submitit
+    import submitit  # an optional dependency (Slurm); only this executor needs it
 
     folder = Path(folder or "runs/.submitit")
     folder.mkdir(parents=True, exist_ok=True)

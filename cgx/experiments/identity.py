@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from cgx.assets.library import without_none
 from cgx.config import Config, from_raw
 from cgx.errors import CgxError
 
@@ -90,6 +91,12 @@ class RunSpec:
         return cls(**data)
 
 
+def store_config(spec: RunSpec) -> dict:
+    """What ``runs.config_json`` holds: enough to rebuild the env and the learner anywhere."""
+    return {"raw": spec.raw, "source": spec.source, "overrides": spec.variant_overrides(),
+            "train_cfg": spec.train_cfg}
+
+
 def identity_dict(cfg: Config, task: str, method: str, overrides: dict, train_cfg: dict) -> dict:
     d = cfg.to_dict()
     task_cfg = {k: v for k, v in d["tasks"].get(task, {}).items() if not (k in ADDED_OPTIONAL and v is None)}
@@ -113,9 +120,7 @@ def _set_identity(d: dict, assets_out: str, name: str) -> Any:
     before the set is built); an imported set by the object hashes in its manifest on disk."""
     key = name.replace("-", "_")
     if key in d["assets"]["sets"]:
-        from cgx.assets.library import without_none  # an unset optional key hashes as before it existed
-
-        return without_none(d["assets"]["sets"][key])
+        return without_none(d["assets"]["sets"][key])  # an unset optional key hashes as before it existed
     manifest = Path(assets_out) / name / "manifest.json"
     if not manifest.exists():
         raise CgxError(f"asset set {name!r}: not a generated set and no {manifest} (import it with `cgx assets import`)")

@@ -66,3 +66,12 @@ def install_in_worker(shared: Any) -> None:
     global _shared
     _shared = shared
     signal.signal(signal.SIGTERM, request)
+
+
+class TimeLimitReached(Exception):
+    """The sweep's ``--time-limit`` passed, or a SIGTERM asked it to stop (this module):
+    the run saved a checkpoint at its last update and stopped. ``by``: "time limit" or "SIGTERM"."""
+
+    def __init__(self, message: str, by: str = "time limit"):
+        super().__init__(message)
+        self.by = by

@@ -26,6 +26,9 @@ from typing import Any, Callable
 
 from cgx.config import Config, ConfigError, apply_overrides, from_raw, parse_override
 from cgx.errors import CgxError
+from cgx.rl.methods import PRESETS
+from cgx.rl.methods import build_train_cfg as learner_train_cfg
+from cgx.sim.tasks import TASKS
 from cgx.experiments.identity import RunSpec, config_hash, identity_dict, run_dir_for
 
 METHOD_PREFIX = "method."
@@ -128,19 +131,13 @@ def parse_duration(text: str, option: str = "--time-limit") -> float:
     return seconds
 
 
-def known_methods(cfg_methods: list[str]) -> list[str]:
-    """The method presets of the learner (cgx.rl.methods.PRESETS), else experiments.yaml's list."""
-    try:
-        from cgx.rl.methods import PRESETS
-    except ImportError:
-        return list(cfg_methods)
+def known_methods() -> list[str]:
+    """The method presets of the learner (cgx.rl.methods.PRESETS)."""
     return list(PRESETS)
 
 
 def default_build_train_cfg(method: str, profile: Any, overrides: dict, weights: Any = None) -> dict:
-    from cgx.rl.methods import build_train_cfg
-
-    return build_train_cfg(method, profile, overrides or None, weights)
+    return learner_train_cfg(method, profile, overrides or None, weights)
 
 
 def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: list[str] | None,
@@ -150,8 +147,6 @@ def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: 
     """Expand the selection into validated, hashed RunSpecs (nothing is written). ``base``: the
     typed config of ``base_raw`` where the caller has parsed it already. Each spec carries the
     typed config of its variant (:meth:`RunSpec.config`), parsed here once."""
-    from cgx.sim.tasks import TASKS
-
     build = build_train_cfg or default_build_train_cfg
     base = base if base is not None else from_raw(base_raw, source)
     profile = profile or base.profile
@@ -162,7 +157,7 @@ def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: 
     for t in tasks:
         if t not in all_tasks:
             raise CgxError(f"unknown task {t!r} (known: {', '.join(all_tasks)})")
-    valid_methods = known_methods(base.methods)
+    valid_methods = known_methods()
     ablations = list(ablations or [])
     for a in ablations:
         if a not in base.ablations:

@@ -21,76 +21,42 @@ are dropped and re-done, so a kill -9 at any point leaves no duplicate and no ga
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import json
 import os
+import platform
 import random
+import statistics
 import sys
 import time
 from collections import deque
+from importlib import metadata
 from pathlib import Path
 from typing import Any, Callable
 
+import numpy as np
+import torch
 import yaml
+from rsl_rl.runners import OnPolicyRunner
 
 from cgx.contracts import GROUP_NAMES as GROUPS
 from cgx.contracts import OUTCOMES
 from cgx.errors import CgxError
-from cgx.rl.methods import with_logger
 from cgx.experiments import checkpoints as ck
-from cgx.experiments.identity import RunSpec
+from cgx.experiments import stop as stop_flag
+from cgx.experiments.stop import TimeLimitReached
+from cgx.experiments.identity import RunSpec, store_config
+from cgx.experiments.lock import run_lock
+from cgx.rl.methods import with_logger
+from cgx.sim.tasks import make_env
 from cgx.store import Store, now
 
 SUCCESS_WINDOW = 100  # episodes; the training success rate is over the last this many finished episodes
-
-
-class RunBusy(CgxError):
-    """Another process holds this run's lock (it is being trained right now)."""
-
-
-@contextlib.contextmanager
-def run_lock(run_dir: str | Path):
-    """An exclusive, non-blocking lock on ``<run_dir>/.lock``; released by the OS if we die."""
-    path = Path(run_dir) / ".lock"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise RunBusy(f"{run_dir} is locked by another process (a run in progress)") from None
-        os.ftruncate(fd, 0)
-        os.write(fd, f"{os.getpid()}\n".encode())
-        yield
-    finally:
-        os.close(fd)
-
-
-def is_locked(run_dir: str | Path) -> bool:
-    """Whether some live process holds the run's lock (used by ``cgx status`` to spot stale runs)."""
-    path = Path(run_dir) / ".lock"
-    if not path.exists():
-        return False
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-    except BlockingIOError:
-        return True
-    finally:
-        os.close(fd)
-    return False
 
 
 def _atomic_write(path: Path, text: str) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     tmp.write_text(text)
     os.replace(tmp, path)
-
-
-def store_config(spec: RunSpec) -> dict:
-    """What ``runs.config_json`` holds: enough to rebuild the env and the learner anywhere."""
-    return {"raw": spec.raw, "source": spec.source, "overrides": spec.variant_overrides(),
-            "train_cfg": spec.train_cfg}
 
 
 def write_run_files(spec: RunSpec) -> None:
@@ -121,9 +87,6 @@ def library_versions() -> dict[str, str]:
     """The versions that decide a run's numbers besides its config: a new mujoco release changes
     the contact dynamics, a new torch or rsl-rl-lib the learner's arithmetic. Stored with each run
     (``runs.versions``, run.json) so a result can be traced and a resume across an upgrade is flagged."""
-    import platform
-    from importlib import metadata
-
     out = {"python": platform.python_version()}
     for name in VERSIONED:
         try:
@@ -152,25 +115,16 @@ def version_changes(old: dict | str | None, new: dict[str, str]) -> list[str]:
 
 
 def seed_everything(seed: int) -> None:
-    import numpy as np
-    import torch
-
     random.seed(seed)
     np.random.seed(seed % (2**32))
     torch.manual_seed(seed)
 
 
 def _rng_state() -> dict:
-    import numpy as np
-    import torch
-
     return {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "random": random.getstate()}
 
 
 def _set_rng_state(state: dict | None) -> None:
-    import numpy as np
-    import torch
-
     if not state:
         return
     torch.set_rng_state(state["torch"])
@@ -186,9 +140,7 @@ def build_env(task: str, cfg: Any, num_envs: int, seed: int, env_factory: Callab
     if prof.episode_length_s is not None:
         kwargs["episode_length_s"] = prof.episode_length_s
     kwargs.update(overrides)
-    if env_factory is None:
-        from cgx.sim.tasks import make_env as env_factory
-    return env_factory(task, cfg, num_envs, seed, **kwargs)
+    return (env_factory or make_env)(task, cfg, num_envs, seed, **kwargs)
 
 
 class _Recorder:
@@ -197,8 +149,6 @@ class _Recorder:
     def __init__(self, runner: Any, store: Store, spec: RunSpec, start_updates: int, prev_seconds: float,
                  save_interval: int, samples_per_update: int, on_update: Callable[[dict], None] | None,
                  deadline: float | None = None):
-        import torch
-
         self.runner, self.store, self.spec = runner, store, spec
         self.deadline = deadline
         self.start_updates = start_updates
@@ -240,9 +190,6 @@ class _Recorder:
     # --- per update
     def log(self, it: int, start_it: int, total_it: int, collect_time: float, learn_time: float,
             loss_dict: dict, learning_rate: float, action_std: Any, rnd_weight: Any = None, **kw: Any) -> None:
-        import statistics
-
-
         logger = self.runner.logger
         mean_reward = statistics.mean(logger.rewbuffer) if len(logger.rewbuffer) else None
         mean_len = statistics.mean(logger.lenbuffer) if len(logger.lenbuffer) else None
@@ -327,8 +274,6 @@ class _Recorder:
     def save(self, path: str | None = None, infos: dict | None = None) -> None:
         update = self.runner.current_learning_iteration + 1
         total = self.spec.total_updates
-        from cgx.experiments import stop as stop_flag
-
         why = None
         if update < total:
             if stop_flag.requested():
@@ -353,15 +298,6 @@ class _Recorder:
         self.last_saved = update
 
 
-class TimeLimitReached(Exception):
-    """The sweep's ``--time-limit`` passed, or a SIGTERM asked it to stop (:mod:`cgx.experiments.stop`):
-    the run saved a checkpoint at its last update and stopped. ``by``: "time limit" or "SIGTERM"."""
-
-    def __init__(self, message: str, by: str = "time limit"):
-        super().__init__(message)
-        self.by = by
-
-
 def train(spec: RunSpec, db_path: str | Path, *, env_factory: Callable | None = None,
           on_update: Callable[[dict], None] | None = None, quiet_stdout: bool = True, lock: bool = True,
           deadline: float | None = None) -> dict:
@@ -384,9 +320,6 @@ def _train(spec: RunSpec, db_path: str | Path, *, env_factory: Callable | None =
     update. Returns {"updates", "resumed_from", "seconds"}. The caller evaluates and marks the run
     finished (see :func:`run_one`).
     """
-    import torch
-    from rsl_rl.runners import OnPolicyRunner
-
     if spec.run_id is None:
         raise ValueError("spec.run_id is not set; register the run in the store first")
     cfg = spec.config()

@@ -1,4 +1,8 @@
-"""``cgx report NAME``: the paper's figures, tables and statistics from the results store."""
+"""``cgx report NAME``: the paper's figures, tables and statistics from the results store.
+
+The reports and the store are imported inside the commands: this module is loaded on every ``cgx``
+start, and pandas with matplotlib cost about 1-2 s there (``cgx --help`` stays under 1 s).
+"""
 
 from __future__ import annotations
 
@@ -8,6 +12,9 @@ from typing import Optional
 from rich.markup import escape
 
 import typer
+
+from cgx.console import console, err_console, get_config, user_errors
+from cgx.errors import CgxError
 
 report_app = typer.Typer(
     help=(
@@ -31,8 +38,6 @@ CHECKPOINT = typer.Option(None, "--checkpoint", help="Evaluation checkpoint (def
 
 
 def _paths(ctx: typer.Context, db: Optional[Path], out: Optional[Path]) -> tuple[Path, Path]:
-    from cgx.console import get_config
-
     if db is not None and out is not None:
         return db, out
     cfg = get_config(ctx)
@@ -47,7 +52,6 @@ def _selection(task, method, variant, profile, stochastic, checkpoint):
 
 
 def _emit(report, out: Path) -> None:
-    from cgx.console import console, err_console
     from cgx.report.reports import write
 
     paths = write(report, out)
@@ -70,8 +74,6 @@ def _store_report(name: str):
         stochastic: bool = STOCHASTIC,
         checkpoint: Optional[int] = CHECKPOINT,
     ) -> None:
-        from cgx.console import user_errors
-
         @user_errors
         def run() -> None:
             from cgx.report import reports
@@ -121,8 +123,6 @@ def stats_cmd(
     seed: int = typer.Option(0, "--seed", help="Bootstrap seed (the CIs are repeatable)."),
 ) -> None:
     """IQM of success with 95 % stratified-bootstrap CIs per method, and the probability of improvement of MC+WS over each baseline (rliable's methods, Agarwal et al. 2021)."""
-    from cgx.console import user_errors
-
     @user_errors
     def run() -> None:
         from cgx.report import reports
@@ -150,11 +150,8 @@ def schedule_cmd(
     updates: Optional[int] = typer.Option(None, "--updates", help="Run length for --presets (default: the profile's updates)."),
 ) -> None:
     """Group weights (task, exploration, regularisation) against updates for each method: the logged weight/* metrics (what ran), or the presets' schedules (--presets)."""
-    from cgx.console import user_errors
-
     @user_errors
     def run() -> None:
-        from cgx.console import get_config
         from cgx.report import reports
         from cgx.store import Store
 
@@ -186,11 +183,8 @@ def all_cmd(
     stochastic: bool = STOCHASTIC,
 ) -> None:
     """Every report the store has data for; says which were skipped and why."""
-    from cgx.console import err_console, user_errors
-
     @user_errors
     def run() -> None:
-        from cgx.errors import CgxError
         from cgx.report import reports
         from cgx.store import Store
 

@@ -6,9 +6,10 @@ One place so that fig5, the table and the statistics all show methods in the pap
 
 from __future__ import annotations
 
-from cgx.contracts import METHODS as METHOD_ORDER
 from cgx.contracts import OUTCOMES
-from cgx.store.reader import group_key, task_key  # noqa: F401 - the reports sort as the store reads
+
+# The order is the store's (cgx.store.reader.group_key, task_key: methods in cgx.contracts.METHODS
+# order, then the variants; tasks in cgx.contracts.TASKS order); the names and colours are here.
 METHOD_NAMES = {
     "ppo": "PPO",
     "ppo+ws": "PPO+WS",

@@ -19,9 +19,9 @@ from cgx.contracts import GROUP_NAMES as WEIGHT_GROUPS
 from cgx.contracts import OUTCOMES, schedules
 from cgx.errors import CgxError
 from cgx.report import figures, stats, tables
-from cgx.report.names import PROPOSED, group_key, label, outcome_name, task_name, task_key
+from cgx.report.names import PROPOSED, label, outcome_name, task_name
 from cgx.store import Selection, Store
-from cgx.store.reader import GROUP, describe, extras_column, groups_in_order, tasks_in_order
+from cgx.store.reader import GROUP, describe, extras_column, group_key, groups_in_order, task_key, tasks_in_order
 from cgx.store.thin import EPISODE_GROUP, curve_metric_names, curve_updates
 
 # fig5's outcome order (the paper's figure): success, then the failure modes it discusses;

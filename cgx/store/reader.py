@@ -17,7 +17,6 @@ from __future__ import annotations
 import json
 import sqlite3
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pandas as pd

@@ -417,7 +417,7 @@ def test_stats_ci_contains_the_true_value_on_a_large_store(tmp_path):
 
 
 def test_groups_sort_plain_methods_first_then_each_variant_as_a_block():
-    from cgx.report.names import group_key
+    from cgx.store.reader import group_key
 
     groups = [("mc+ws", "b"), ("ppo", "b"), ("mc+ws", "a"), ("mc+ws", ""), ("ppo", ""), ("ppo+ws", "b")]
     assert sorted(groups, key=lambda g: group_key(*g)) == [
