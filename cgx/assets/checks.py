@@ -10,6 +10,8 @@ import numpy as np
 
 from cgx.assets.library import ObjectAsset
 
+# MuJoCo and trimesh are imported in the checks that use them (the tests and `cgx assets show`).
+
 
 def rest_poses(asset: ObjectAsset) -> dict[str, np.ndarray]:
     """Body origins in the object frame at the rest configuration (qpos0)."""

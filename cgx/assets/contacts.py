@@ -31,6 +31,8 @@ import numpy as np
 
 from cgx.assets.geometry import ObjectSpec, Part
 
+# trimesh (about 2 s to import) is imported in the functions that sample on meshes: only building a set does.
+
 # Scores of proposal kinds. Features a hook can catch (bars, edges, antipodal sections) beat broad
 # faces, which are only good for pushing.
 SCORE_BAR = 1.0  # a section the hook can wrap: legs, rails, handles

@@ -15,6 +15,9 @@ from typing import Any, Literal
 
 import numpy as np
 
+# trimesh (about 2 s to import) and manifold3d are imported in the functions that make meshes: the sim
+# and the run identity use this module's descriptions without them.
+
 PartKind = Literal["box", "capsule", "cylinder", "mesh"]
 
 # Circle resolution of visual meshes: 32 segments keep a 3 cm leg's polygon within 0.05 mm of the

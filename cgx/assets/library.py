@@ -26,6 +26,9 @@ import numpy as np
 
 from cgx.errors import CgxError
 
+# The generators, trimesh (about 2 s to import) and MuJoCo are imported in the functions that build and
+# check sets: loading a built set (the sim) and planning runs (the run identity) need none of them.
+
 # Bump when a generator's output changes for the same config: cached sets are then rebuilt.
 GENERATOR_VERSION = "2"
 

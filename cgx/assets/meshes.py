@@ -23,6 +23,9 @@ import numpy as np
 
 from cgx.errors import CgxError
 
+# trimesh (about 2 s to import), coacd and MuJoCo are imported in the functions that need them: only
+# importing user meshes does.
+
 MESH_SUFFIXES = (".obj", ".stl", ".glb", ".gltf", ".ply")
 MIN_THICKNESS = 0.002  # m: thinner convex pieces are padded (MuJoCo rejects coplanar hulls)
 CONVEX_TOL = 0.98  # a piece whose volume is >= this fraction of its hull's is treated as convex

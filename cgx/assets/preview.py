@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+# matplotlib (about 1 s to import) only when a preview is drawn.
+
 MAX_FACES = 20000  # draw at most this many triangles (imported meshes can be huge)
 
 

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
+import torch
 
 BASE_JOINTS = ("base_x", "base_y", "base_yaw", "base_z")
 ARM_JOINTS = ("arm_j1", "arm_j2", "arm_j3", "arm_j4", "arm_j5", "arm_j6")
@@ -234,8 +235,6 @@ def scale_constants(p: RobotParams = DEFAULT_PARAMS):
 
     Cache them: building tensors costs more than using them.
     """
-    import torch
-
     rng = torch.tensor(p.joint_ranges, dtype=torch.float64)
     q0 = torch.tensor(p.default_arm, dtype=torch.float64)
     lo, hi = p.height_range
@@ -257,8 +256,6 @@ def scale_actions(actions, yaw, p: RobotParams = DEFAULT_PARAMS, consts=None, cs
     a = 0 is the nominal height / default arm pose and a = +-1 are the height limits and default +-
     ``arm_action_scale`` rad, capped at the joint limits (zero action = stand).
     """
-    import torch
-
     off, up, down = consts if consts is not None else scale_constants(p)
     a = actions.to(torch.float64).clamp(-1.0, 1.0)
     ctrl = off + a * torch.where(a >= 0, up, down)

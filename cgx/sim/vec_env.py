@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import copy
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -979,8 +980,6 @@ class CgxVecEnv(VecEnv):
     # ------------------------------------------------------------------ benchmarking
     def raw_rollout_seconds(self, steps: int) -> float:
         """Seconds for ``steps`` control steps of bare ``mujoco.rollout`` on the same models/buffers."""
-        import time
-
         state = self.state.copy()
         t = time.perf_counter()
         for _ in range(steps):
@@ -994,8 +993,6 @@ class CgxVecEnv(VecEnv):
         """Seconds of bare ``mujoco.rollout`` for recorded control steps: each (state before the
         step, its controls) is loaded untimed, then one physics call + the state copy-back is timed,
         as in :meth:`step`. The env's state and controls are restored afterwards."""
-        import time
-
         keep = self.state.copy(), self.ctrl.copy()
         dt = 0.0
         for state0, ctrl in inputs:
