@@ -11,8 +11,11 @@ whose hash matches a complete, unmodified set does nothing and says so.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import hashlib
 import json
+import multiprocessing as mp
 import os
 import shutil
 import time
@@ -23,6 +26,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from cgx.errors import CgxError
 
@@ -237,8 +241,6 @@ def write_object(spec, folder: Path, ccfg, check: bool = True) -> dict:
 
 def object_hash(folder: Path) -> str | None:
     """Recompute an object folder's content hash; None if missing, broken or not matching meta."""
-    import hashlib
-
     folder = Path(folder)
     try:
         meta = json.loads((folder / "meta.json").read_text())
@@ -386,9 +388,6 @@ def build_sets(cfg, out: Path, only: list[str] | None = None, jobs: int = 1, for
 def _run_tasks(tasks, jobs: int, progress: bool):
     """Yield each task's result as it finishes. Workers are forked before the progress bar's
     refresh thread starts (forking a process that has threads running is asking for deadlocks)."""
-    import contextlib
-    import multiprocessing as mp
-
     with contextlib.ExitStack() as stack:
         if jobs > 1:
             pool = stack.enter_context(ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork")))
@@ -398,8 +397,6 @@ def _run_tasks(tasks, jobs: int, progress: bool):
             results = (_build_one(spec, folder, ccfg) for spec, folder, ccfg in tasks)
         bar = None
         if progress:
-            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
             bar = Progress(TextColumn("[bold]building assets"), BarColumn(), MofNCompleteColumn(),
                            TimeElapsedColumn(), TextColumn("{task.description}"))
             stack.callback(bar.stop)
