@@ -16,7 +16,7 @@ from typing import Any, Callable
 
 import torch
 
-from cgx.config import from_raw
+from cgx.config import Config, from_raw
 from cgx.contracts import OUTCOMES
 from cgx.errors import CgxError
 from cgx.experiments import checkpoints as ck
@@ -88,15 +88,16 @@ def collect_episodes(env: Any, policy: Any, episodes: int, deterministic: bool =
 
 def evaluate_run(store: Store, run: dict, *, checkpoint: int | None = None, episodes: int | None = None,
                  deterministic: bool | None = None, num_envs: int | None = None,
-                 env_factory: Callable | None = None) -> dict:
+                 env_factory: Callable | None = None, config: Config | None = None) -> dict:
     """Evaluate a stored run's checkpoint (default: its newest) and replace its episode rows.
 
     Episodes default to the run's profile ``eval_episodes``; the env is seeded with
     ``seed + evaluation.seed_offset``; envs = min(episodes, the profile's num_envs) unless given.
-    Returns {"run_id", "checkpoint", "episodes", "success_rate", "deterministic"}.
+    ``config``: the run's stored config already parsed (``cgx run``'s spec); else it is parsed from
+    the row. Returns {"run_id", "checkpoint", "episodes", "success_rate", "deterministic"}.
     """
     stored = json.loads(run["config_json"])
-    cfg = from_raw(stored["raw"], stored.get("source", "<store>"))
+    cfg = config if config is not None else from_raw(stored["raw"], stored.get("source", "<store>"))
     prof = cfg.profiles[cfg.profile]
     checkpoint, checkpoint_file = pick_checkpoint(ck.list_checkpoints(run["run_dir"]), checkpoint, f"run {run['id']}",
                                                   run["run_dir"], hint=" to evaluate")

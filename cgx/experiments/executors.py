@@ -112,7 +112,7 @@ def run_one(spec_json: dict, db_path: str, no_eval: bool = False, eval_kwargs: d
             if not no_eval:
                 from cgx.experiments.evaluate import evaluate_run
 
-                kwargs = dict(eval_kwargs or {})
+                kwargs = dict(eval_kwargs or {}) | {"config": spec.config()}  # the config the run trained with
                 with Store(db_path) as store:
                     ev = evaluate_run(store, store.get_run(spec.run_id), **kwargs)
                     out["eval"] = ev
