@@ -16,7 +16,6 @@ from typer.testing import CliRunner
 
 from cgx.cli import app
 from cgx.errors import CgxError
-from cgx.play import playback
 from cgx.sim import render
 
 runner = CliRunner()
