@@ -33,7 +33,7 @@ def _carried_env(handle, checkpoint: int | None, threads: int = 1):
     the checkpoint carries, one control step on (so its state and control buffers are filled)."""
     import torch
 
-    from cgx.report.playback import load_env_and_policy
+    from cgx.experiments.rollout import load_env_and_policy
 
     torch.set_num_threads(threads)
     loaded = torch.load(handle.checkpoint(checkpoint)[1], weights_only=False, map_location="cpu")
@@ -176,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--options", action="store_true", help="other solver settings and time steps, timed")
     args = ap.parse_args(argv)
 
-    from cgx.report.playback import open_run
+    from cgx.experiments.rollout import open_run
 
     handle = open_run(args.run, args.db)
     if args.stages:

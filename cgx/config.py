@@ -21,6 +21,9 @@ from typing import Any, Literal, Union, get_args, get_origin
 
 import yaml
 
+from cgx.contracts import GROUP_NAMES, schedules
+from cgx.errors import CgxError
+
 DEFAULT_CONFIG = "experiments.yaml"
 
 Range = tuple[float, float]
@@ -203,13 +206,13 @@ class ProfileConfig:
     std_range: list[float] | None = None
     """[min, max] the actor's action std is clamped to (rsl_rl's GaussianDistribution.std_range; None:
     unclamped). Why: with the entropy bonus the std grows once the task head leads, and training
-    success falls with it (reports/tuning.md, third pass, point 2)."""
+    success falls with it (reports/tuning.md)."""
     std_schedule: dict[str, Any] | None = None
-    """The actor's action std as a schedule of the update counter (a cgx.rl.schedules spec, e.g.
+    """The actor's action std as a schedule of the update counter (a cgx.contracts.schedules spec, e.g.
     ``{kind: linear, from: 0.2, to: 0.05, start: 0.5, end: 0.9, unit: fraction}``); the std is then
     set, not learned. None: learned (and clamped to ``std_range``). Why: a policy trained at a fixed
     std 0.2 can come to rely on that noise (chairs: 28 % sampled against 8.5 % with the mean action,
-    reports/tuning.md, sixth pass); annealing it makes the mean action the policy being trained."""
+    reports/tuning.md); annealing it makes the mean action the policy being trained."""
     actor_output_init_gain: float | None = None
     """Scale of the actor's output layer at init, bias zeroed (None: rsl_rl's init)."""
     obs_history: int | None = None
@@ -218,7 +221,7 @@ class ProfileConfig:
     an update on 2 cores. The critic sees the current privileged observation either way. Why: the
     chair policy stalls on a leg with its mean action and needs its noise to re-hook, and the paper
     credits its policy's recovery after a missed hook to memory. Tried once (4 frames, chairs, run
-    42): 2.0 % against 7.5 % with one frame, so the cpu profile keeps one (reports/tuning.md, ninth pass)."""
+    42): 2.0 % against 7.5 % with one frame, so the cpu profile keeps one (reports/tuning.md)."""
     terminal_bootstrap_groups: list[str] = field(default_factory=list)
     """Multi-critic heads that bootstrap at every episode end, not only at time-outs. Single-critic
     methods have no per-group head, so for them this does not apply."""
@@ -248,8 +251,19 @@ class EvaluationConfig:
     seed_offset: int = 10_000
     # `cgx run` evaluates a second time with sampled actions (the other rule), so both are in the
     # store while the checkpoint is at hand: one policy scored 37.5 % with the mean action and
-    # 94.5 % sampling (box PPO+WS seed 3, reports/tuning.md, seventh pass).
+    # 94.5 % sampling (box PPO+WS seed 3, reports/tuning.md).
     also_stochastic: bool = False
+
+
+@dataclass
+class LoggingConfig:
+    """Where rsl_rl writes its training logs: TensorBoard (beside the checkpoints), W&B or Neptune.
+
+    Not part of a run's identity: the logger does not change a run's numbers, so changing it gives
+    no new config hash and no new run folder (as the thread counts and evaluation episodes)."""
+
+    logger: Literal["tensorboard", "wandb", "neptune"] = "tensorboard"
+    project: str | None = None  # the W&B or Neptune project (rsl_rl's wandb_project / neptune_project)
 
 
 @dataclass
@@ -309,6 +323,7 @@ class Config:
     evaluation: EvaluationConfig = field(default_factory=EvaluationConfig)
     weights: WeightsConfig = field(default_factory=WeightsConfig)
     paths: PathsConfig = field(default_factory=PathsConfig)
+    logging: LoggingConfig = field(default_factory=LoggingConfig)
     ablations: dict[str, AblationConfig] = field(default_factory=dict)
     selections: dict[str, ReportSelectionConfig] = field(default_factory=dict)
     source: str = field(default=DEFAULT_CONFIG, metadata={"internal": True})
@@ -418,7 +433,7 @@ def _check(cond: bool, file: str, key: str, value: Any, reason: str) -> None:
         raise ConfigError(file, key, value, reason)
 
 
-_GROUPS = ("task", "exploration", "regularisation")  # the reward groups (cgx.sim.tasks.GROUP_NAMES, without its import)
+_GROUPS = GROUP_NAMES
 
 
 def _validate(cfg: Config) -> None:
@@ -438,9 +453,6 @@ def _validate(cfg: Config) -> None:
         if p.std_schedule is not None:
             _check(p.std_range is None, f, f"profiles.{name}.std_schedule", p.std_schedule,
                    "sets the std itself; leave std_range unset (null) with it")
-            from cgx.errors import CgxError
-            from cgx.rl import schedules
-
             try:
                 spec = schedules.validate(p.std_schedule, f"profiles.{name}.std_schedule")
             except CgxError as err:  # its message names the key and value; keep the reason

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from cgx.assets.library import without_none
 from cgx.config import Config, from_raw
 from cgx.errors import CgxError
 
@@ -62,7 +63,17 @@ class RunSpec:
         return "/".join(parts)
 
     def config(self) -> Config:
-        return from_raw(self.raw, self.source)
+        """The typed config of ``raw``, parsed once (kept outside the fields: a worker gets the raw
+        tree in the spec's JSON and parses it there)."""
+        cfg = self.__dict__.get("_config")
+        if cfg is None:
+            cfg = self.__dict__["_config"] = from_raw(self.raw, self.source)
+        return cfg
+
+    def with_config(self, cfg: Config) -> "RunSpec":
+        """This spec with ``cfg`` as its parsed config (``cfg`` must be ``raw`` parsed)."""
+        self.__dict__["_config"] = cfg
+        return self
 
     def identity(self) -> dict:
         """The part of the run that its hash covers (see module docstring)."""
@@ -78,6 +89,12 @@ class RunSpec:
     @classmethod
     def from_json(cls, data: dict) -> "RunSpec":
         return cls(**data)
+
+
+def store_config(spec: RunSpec) -> dict:
+    """What ``runs.config_json`` holds: enough to rebuild the env and the learner anywhere."""
+    return {"raw": spec.raw, "source": spec.source, "overrides": spec.variant_overrides(),
+            "train_cfg": spec.train_cfg}
 
 
 def identity_dict(cfg: Config, task: str, method: str, overrides: dict, train_cfg: dict) -> dict:
@@ -103,9 +120,7 @@ def _set_identity(d: dict, assets_out: str, name: str) -> Any:
     before the set is built); an imported set by the object hashes in its manifest on disk."""
     key = name.replace("-", "_")
     if key in d["assets"]["sets"]:
-        from cgx.assets.library import without_none  # an unset optional key hashes as before it existed
-
-        return without_none(d["assets"]["sets"][key])
+        return without_none(d["assets"]["sets"][key])  # an unset optional key hashes as before it existed
     manifest = Path(assets_out) / name / "manifest.json"
     if not manifest.exists():
         raise CgxError(f"asset set {name!r}: not a generated set and no {manifest} (import it with `cgx assets import`)")

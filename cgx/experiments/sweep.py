@@ -24,8 +24,11 @@ import itertools
 from pathlib import Path
 from typing import Any, Callable
 
-from cgx.config import ConfigError, apply_overrides, from_raw, parse_override
+from cgx.config import Config, ConfigError, apply_overrides, from_raw, parse_override
 from cgx.errors import CgxError
+from cgx.rl.methods import PRESETS
+from cgx.rl.methods import build_train_cfg as learner_train_cfg
+from cgx.sim.tasks import TASKS
 from cgx.experiments.identity import RunSpec, config_hash, identity_dict, run_dir_for
 
 METHOD_PREFIX = "method."
@@ -128,30 +131,24 @@ def parse_duration(text: str, option: str = "--time-limit") -> float:
     return seconds
 
 
-def known_methods(cfg_methods: list[str]) -> list[str]:
-    """The method presets of the learner (cgx.rl.methods.PRESETS), else experiments.yaml's list."""
-    try:
-        from cgx.rl.methods import PRESETS
-    except ImportError:
-        return list(cfg_methods)
+def known_methods() -> list[str]:
+    """The method presets of the learner (cgx.rl.methods.PRESETS)."""
     return list(PRESETS)
 
 
 def default_build_train_cfg(method: str, profile: Any, overrides: dict, weights: Any = None) -> dict:
-    from cgx.rl.methods import build_train_cfg
-
-    return build_train_cfg(method, profile, overrides or None, weights)
+    return learner_train_cfg(method, profile, overrides or None, weights)
 
 
 def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: list[str] | None,
               ablations: list[str] | None, seeds: list[int], profile: str | None, grid: list[str],
               runs_root: str | Path, build_train_cfg: Callable[..., dict] | None = None,
-              known_tasks: list[str] | None = None) -> list[RunSpec]:
-    """Expand the selection into validated, hashed RunSpecs (nothing is written)."""
-    from cgx.sim.tasks import TASKS
-
+              known_tasks: list[str] | None = None, base: Config | None = None) -> list[RunSpec]:
+    """Expand the selection into validated, hashed RunSpecs (nothing is written). ``base``: the
+    typed config of ``base_raw`` where the caller has parsed it already. Each spec carries the
+    typed config of its variant (:meth:`RunSpec.config`), parsed here once."""
     build = build_train_cfg or default_build_train_cfg
-    base = from_raw(base_raw, source)
+    base = base if base is not None else from_raw(base_raw, source)
     profile = profile or base.profile
     if profile not in base.profiles:
         raise ConfigError(source, "profile", profile, f"no such profile (known: {', '.join(base.profiles)})")
@@ -160,7 +157,7 @@ def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: 
     for t in tasks:
         if t not in all_tasks:
             raise CgxError(f"unknown task {t!r} (known: {', '.join(all_tasks)})")
-    valid_methods = known_methods(base.methods)
+    valid_methods = known_methods()
     ablations = list(ablations or [])
     for a in ablations:
         if a not in base.ablations:
@@ -196,9 +193,9 @@ def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: 
             cfg_over, method_over = split_overrides(overrides)
             raw = apply_overrides(base_raw, cfg_over, file=f"ablations.{ablation}" if ablation else "--set")
             raw["profile"] = profile
-            # absolute (not part of the hash): `cgx eval` / `cgx play` may run from another directory
-            raw.setdefault("assets", {})["out"] = str(Path(from_raw(raw, source).assets.out).resolve())
             cfg = from_raw(raw, source)
+            # absolute (not part of the hash): `cgx eval` / `cgx play` may run from another directory
+            cfg.assets.out = raw.setdefault("assets", {})["out"] = str(Path(cfg.assets.out).resolve())
             prof = cfg.profiles[profile]
             try:
                 train_cfg = build(method, prof, method_over, weights=cfg.weights)
@@ -220,5 +217,5 @@ def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: 
                     specs.append(RunSpec(task=task, method=method, variant=variant, seed=seed, profile=profile,
                                          raw=raw, source=source, config_overrides=cfg_over,
                                          method_overrides=method_over, train_cfg=train_cfg, config_hash=h,
-                                         run_dir=str(run_dir), total_updates=prof.updates))
+                                         run_dir=str(run_dir), total_updates=prof.updates).with_config(cfg))
     return specs

@@ -1,4 +1,8 @@
-"""``cgx report NAME``: the paper's figures, tables and statistics from the results store."""
+"""``cgx report NAME``: the paper's figures, tables and statistics from the results store.
+
+The reports and the store are imported inside the commands: this module is loaded on every ``cgx``
+start, and pandas with matplotlib cost about 1-2 s there (``cgx --help`` stays under 1 s).
+"""
 
 from __future__ import annotations
 
@@ -8,6 +12,9 @@ from typing import Optional
 from rich.markup import escape
 
 import typer
+
+from cgx.console import console, err_console, get_config, user_errors
+from cgx.errors import CgxError
 
 report_app = typer.Typer(
     help=(
@@ -31,8 +38,6 @@ CHECKPOINT = typer.Option(None, "--checkpoint", help="Evaluation checkpoint (def
 
 
 def _paths(ctx: typer.Context, db: Optional[Path], out: Optional[Path]) -> tuple[Path, Path]:
-    from cgx.console import get_config
-
     if db is not None and out is not None:
         return db, out
     cfg = get_config(ctx)
@@ -40,20 +45,35 @@ def _paths(ctx: typer.Context, db: Optional[Path], out: Optional[Path]) -> tuple
 
 
 def _selection(task, method, variant, profile, stochastic, checkpoint):
-    from cgx.report.data import Selection
+    from cgx.store import Selection
 
     return Selection(tasks=tuple(task), methods=tuple(method), variants=tuple(variant) if variant else None,
                      profile=profile, deterministic=not stochastic, checkpoint=checkpoint)
 
 
 def _emit(report, out: Path) -> None:
-    from cgx.console import console, err_console
     from cgx.report.reports import write
 
     paths = write(report, out)
     for note in report.notes:
         err_console.print(f"[yellow]note:[/] {escape(note)}", highlight=False, soft_wrap=True)
     console.print(f"[bold]{report.name}[/]: " + ", ".join(str(p) for p in paths), highlight=False, soft_wrap=True)
+
+
+def _build_and_emit(ctx: typer.Context, db: Optional[Path], out: Optional[Path], build) -> None:
+    """Open the store read-only, ``build(store)`` one report and write it: one clear line and exit
+    code 2 on a bad store or selection."""
+
+    @user_errors
+    def run() -> None:
+        from cgx.store import Store
+
+        db_, out_ = _paths(ctx, db, out)
+        with Store(db_, readonly=True) as store:
+            report = build(store)
+        _emit(report, out_)
+
+    run()
 
 
 def _store_report(name: str):
@@ -70,20 +90,10 @@ def _store_report(name: str):
         stochastic: bool = STOCHASTIC,
         checkpoint: Optional[int] = CHECKPOINT,
     ) -> None:
-        from cgx.console import user_errors
+        from cgx.report import reports
 
-        @user_errors
-        def run() -> None:
-            from cgx.report import reports
-            from cgx.report.data import Store
-
-            db_, out_ = _paths(ctx, db, out)
-            sel = _selection(task, method, variant, profile, stochastic, checkpoint)
-            with Store(db_) as store:
-                report = getattr(reports, f"build_{name}")(store, sel)
-            _emit(report, out_)
-
-        run()
+        sel = _selection(task, method, variant, profile, stochastic, checkpoint)
+        _build_and_emit(ctx, db, out, lambda store: getattr(reports, f"build_{name}")(store, sel))
 
     return command
 
@@ -119,20 +129,10 @@ def stats_cmd(
     seed: int = typer.Option(0, "--seed", help="Bootstrap seed (the CIs are repeatable)."),
 ) -> None:
     """IQM of success with 95 % stratified-bootstrap CIs per method, and the probability of improvement of MC+WS over each baseline (rliable's methods, Agarwal et al. 2021)."""
-    from cgx.console import user_errors
+    from cgx.report import reports
 
-    @user_errors
-    def run() -> None:
-        from cgx.report import reports
-        from cgx.report.data import Store
-
-        db_, out_ = _paths(ctx, db, out)
-        sel = _selection(task, method, variant, profile, stochastic, checkpoint)
-        with Store(db_) as store:
-            report = reports.build_stats(store, sel, reps=reps, seed=seed)
-        _emit(report, out_)
-
-    run()
+    sel = _selection(task, method, variant, profile, stochastic, checkpoint)
+    _build_and_emit(ctx, db, out, lambda store: reports.build_stats(store, sel, reps=reps, seed=seed))
 
 
 @report_app.command("fig5")
@@ -150,20 +150,10 @@ def fig5_cmd(
                                  "(writes fig5-stacked.*)."),
 ) -> None:
     """Outcome rates (success, missed contact, tipover, timeout; collision where any) per method, one panel per task; mean over seeds with the seed std (the paper's Fig. 5)."""
-    from cgx.console import user_errors
+    from cgx.report import reports
 
-    @user_errors
-    def run() -> None:
-        from cgx.report import reports
-        from cgx.report.data import Store
-
-        db_, out_ = _paths(ctx, db, out)
-        sel = _selection(task, method, variant, profile, stochastic, checkpoint)
-        with Store(db_) as store:
-            report = reports.build_fig5(store, sel, stacked=stacked)
-        _emit(report, out_)
-
-    run()
+    sel = _selection(task, method, variant, profile, stochastic, checkpoint)
+    _build_and_emit(ctx, db, out, lambda store: reports.build_fig5(store, sel, stacked=stacked))
 
 
 @report_app.command("course")
@@ -176,19 +166,10 @@ def course_cmd(
     bin_updates: int = typer.Option(100, "--bin", min=1, help="Average the training metrics over this many updates."),
 ) -> None:
     """One run's course against updates: the outcome mix of every evaluated checkpoint (`cgx eval --run ID --checkpoint U` adds one), the hook-to-target distance, each head's advantage spread and the group weights, with the schedule's window shaded."""
-    from cgx.console import user_errors
+    from cgx.report.course import build_course
 
-    @user_errors
-    def run() -> None:
-        from cgx.report.course import build_course
-        from cgx.report.data import Store
-
-        db_, out_ = _paths(ctx, db, out)
-        with Store(db_) as store:
-            report = build_course(store, run_id, deterministic=not stochastic, bin_updates=bin_updates)
-        _emit(report, out_)
-
-    run()
+    _build_and_emit(ctx, db, out, lambda store: build_course(store, run_id, deterministic=not stochastic,
+                                                              bin_updates=bin_updates))
 
 
 @report_app.command("schedule")
@@ -204,13 +185,10 @@ def schedule_cmd(
     updates: Optional[int] = typer.Option(None, "--updates", help="Run length for --presets (default: the profile's updates)."),
 ) -> None:
     """Group weights (task, exploration, regularisation) against updates for each method: the logged weight/* metrics (what ran), or the presets' schedules (--presets)."""
-    from cgx.console import user_errors
-
     @user_errors
     def run() -> None:
-        from cgx.console import get_config
         from cgx.report import reports
-        from cgx.report.data import Store
+        from cgx.store import Store
 
         cfg = get_config(ctx)
         db_, out_ = _paths(ctx, db, out)
@@ -221,44 +199,8 @@ def schedule_cmd(
         if presets:
             report = reports.build_schedule(None, sel, methods, total)
         else:
-            with Store(db_) as store:
+            with Store(db_, readonly=True) as store:
                 report = reports.build_schedule(store, sel, methods, total)
-        _emit(report, out_)
-
-    run()
-
-
-@report_app.command("goals")
-def goals_cmd(
-    ctx: typer.Context,
-    db: Optional[Path] = DB,
-    out: Optional[Path] = OUT,
-    task: list[str] = TASK,
-    method: list[str] = METHOD,
-    variant: Optional[list[str]] = VARIANT,
-    profile: Optional[str] = PROFILE,
-    checkpoint: Optional[int] = CHECKPOINT,
-    seed: Optional[int] = typer.Option(None, "--seed", help="Which seed's run (default: the lowest)."),
-    goals: int = typer.Option(8, "--goals", min=1, help="Goals on the circle."),
-    radius: float = typer.Option(1.5, "--radius", min=0.1, help="Circle radius (m) around the object."),
-    assets: Optional[Path] = typer.Option(None, "--assets", help="Assets folder (default: the run's assets.out)."),
-) -> None:
-    """Qualitative top view: robot and object fixed, goals on a circle around the object, the object's and base's paths of one episode per goal (MC+WS by default; needs the run's checkpoint and assets)."""
-    from cgx.console import user_errors
-
-    @user_errors
-    def run() -> None:
-        import torch
-
-        from cgx.report import reports
-        from cgx.report.data import Store
-
-        torch.set_num_threads(1)
-        db_, out_ = _paths(ctx, db, out)
-        sel = _selection(task, method, variant, profile, False, checkpoint)
-        kwargs = {"assets_root": assets} if assets is not None else None
-        with Store(db_) as store:
-            report = reports.build_goals(store, sel, n_goals=goals, radius=radius, seed=seed, env_kwargs=kwargs)
         _emit(report, out_)
 
     run()
@@ -278,13 +220,10 @@ def all_cmd(
     stochastic: bool = STOCHASTIC,
 ) -> None:
     """Every named report selection of experiments.yaml (`selections:`), each into OUT/<its folder>: the committed reports, rebuilt from the store. With --task/--method/--variant instead: every report the store has data for, for those runs, into OUT. Says which were skipped and why."""
-    from cgx.console import err_console, get_config, user_errors
-
     @user_errors
     def run() -> None:
-        from cgx.errors import CgxError
         from cgx.report import reports, selections
-        from cgx.report.data import Store
+        from cgx.store import Store
 
         db_, out_ = _paths(ctx, db, out)
         cfg = get_config(ctx)
@@ -301,7 +240,7 @@ def all_cmd(
             err_console.print(f"[yellow]{escape(text)}[/]", highlight=False, soft_wrap=True)
 
         made = 0
-        with Store(db_) as store:
+        with Store(db_, readonly=True) as store:
             if not adhoc:
                 store.runs(_selection([], [], None, profile, False, None), need=None)  # an empty store: one error
                 for name in selection or list(cfg.selections):
@@ -337,116 +276,5 @@ def all_cmd(
     run()
 
 
-def play_cmd(
-    ctx: typer.Context,
-    run: str = typer.Argument(..., help="Run id in the store (see `cgx status`) or a run folder."),
-    db: Optional[Path] = DB,
-    checkpoint: Optional[int] = typer.Option(None, "--checkpoint", help="Checkpoint (updates done; default: the newest)."),
-    episodes: int = typer.Option(1, "--episodes", min=1, help="Episodes to roll out."),
-    video: Optional[Path] = typer.Option(None, "--video", help="Write the rollout to FILE.gif or FILE.mp4."),
-    fps: float = typer.Option(25.0, "--fps", min=1.0, help="Video frames per second (every k-th control step)."),
-    width: int = typer.Option(640, "--width", min=16),
-    height: int = typer.Option(480, "--height", min=16),
-    stochastic: bool = typer.Option(False, "--stochastic", help="Sample actions instead of the mean action."),
-    seed: Optional[int] = typer.Option(None, "--seed", help="Env seed (default: the run's seed + evaluation.seed_offset)."),
-    assets: Optional[Path] = typer.Option(None, "--assets", help="Assets folder (default: the run's assets.out)."),
-    episode_length: Optional[float] = typer.Option(None, "--episode-length", help="Episode length (s) override."),
-    export: Optional[Path] = typer.Option(None, "--export", help="Also export the policy to DIR/policy.pt (TorchScript) and DIR/policy.onnx."),
-) -> None:
-    """Roll out a trained checkpoint, render it offscreen (MUJOCO_GL=egl or osmesa) to a video, and/or export the policy to TorchScript and ONNX."""
-    from cgx.console import user_errors
-
-    @user_errors
-    def go() -> None:
-        from cgx.console import console, err_console
-        from cgx.errors import CgxError
-        from cgx.report import playback
-
-        if video is None and export is None:
-            raise CgxError("nothing to do: give --video FILE.gif|.mp4 and/or --export DIR")
-        if video is not None:
-            playback.check_video_path(video)
-            backend = playback.select_gl_backend()  # before mujoco is imported
-            err_console.print(f"rendering with MUJOCO_GL={backend}", highlight=False, soft_wrap=True)
-        db_ = db or Path(_paths(ctx, None, Path("."))[0])
-        handle = playback.open_run(run, db_)
-        import torch
-
-        torch.set_num_threads(1)
-        cfg = handle.config()
-        env_seed = seed if seed is not None else handle.seed + cfg.evaluation.seed_offset
-        kwargs = {}
-        if assets is not None:
-            kwargs["assets_root"] = assets
-        if episode_length is not None:
-            kwargs["episode_length_s"] = episode_length
-        torch.manual_seed(env_seed)
-        env, policy, k = playback.load_env_and_policy(handle, checkpoint, 1, env_seed, kwargs)
-        console.print(escape(f"{handle.label}: {handle.task} {handle.method}{(' [' + handle.variant + ']') if handle.variant else ''} "
-                             f"seed {handle.seed}, checkpoint {k}"), highlight=False, soft_wrap=True)
-        if video is not None:
-            from rich.progress import Progress
-
-            total = episodes * int(env.max_episode_length)
-            with Progress(console=err_console, transient=True) as bar:
-                task = bar.add_task("rolling out", total=total)
-                summary = playback.play(env, policy, video=video, episodes=episodes, fps=fps, width=width,
-                                        height=height, deterministic=not stochastic,
-                                        progress=lambda step: bar.update(task, completed=min(step, total)))
-            for i, e in enumerate(summary["episodes"]):
-                console.print(f"episode {i}: {e.get('outcome', '?')} after {e['steps']} steps", highlight=False, soft_wrap=True)
-            console.print(f"video: {summary['video']} ({summary['frames']} frames at {summary['fps']:g} fps)",
-                          highlight=False, soft_wrap=True)
-        if export is not None:
-            from cgx.report.export import export_policy, roundtrip_error
-
-            paths = export_policy(policy, export, obs_history=getattr(env, "obs_history", 1))
-            obs = playback.sample_observations(env, policy, 50)
-            err = roundtrip_error(policy, paths, obs)
-            worst = max(err.values())
-            if worst > 1e-4:
-                raise CgxError(f"exported policy disagrees with the checkpoint (max |action diff| {worst:.2e})")
-            console.print(f"exported: {paths['torchscript']}, {paths['onnx']} (max |action diff| over 50 steps: "
-                          f"TorchScript {err['torchscript']:.1e}, ONNX {err['onnx']:.1e})", highlight=False, soft_wrap=True)
-        close = getattr(env, "close", None)
-        if callable(close):
-            close()
-
-    go()
-
-
-def demo_cmd(
-    ctx: typer.Context,
-    out: Path = typer.Option(Path("cgx-demo"), "--out", help="Folder for the demo's assets, runs, store and reports."),
-    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", min=1, help="Runs in parallel (default: min(2, CPUs))."),
-) -> None:
-    """The whole pipeline in minutes: a small box set, the smoke profile for every method on box pushing with 2 seeds, evaluation, fig5 and the table. Smoke numbers show the pipeline, not the paper's result."""
-    from cgx.console import user_errors
-
-    @user_errors
-    def go() -> None:
-        import os
-
-        from cgx.console import console
-        from cgx.report import demo
-
-        obj = ctx.find_root().obj or {}
-        n = jobs or max(1, min(2, os.cpu_count() or 1))
-        console.print(f"[bold]cgx demo[/] -> {out}/  ({demo.PROFILE} profile, {len(demo.METHODS)} methods x "
-                      f"{demo.SEEDS} seeds on {demo.TASK})", highlight=False, soft_wrap=True)
-        result = demo.run_demo(out, obj.get("config"), list(obj.get("set", []) or []), n,
-                               echo=lambda line: console.print(f"[dim]{line}[/]", highlight=False, soft_wrap=True))
-        times = ", ".join(f"{k} {v:.0f} s" for k, v in result["seconds"].items())
-        console.print(f"\n[bold]done in {result['total']:.0f} s[/] ({times})", highlight=False, soft_wrap=True)
-        rep = result["reports"]
-        console.print(f"figures: {rep / 'fig5.png'}, {rep / 'table.md'}", highlight=False, soft_wrap=True)
-        console.print(f"[yellow]{demo.NOTICE}[/]", highlight=False, soft_wrap=True)
-        console.print("The real experiment:\n  " + "\n  ".join(demo.REAL_COMMANDS), highlight=False, soft_wrap=True)
-
-    go()
-
-
 def register(app: typer.Typer) -> None:
     app.add_typer(report_app, name="report")
-    app.command("play")(play_cmd)
-    app.command("demo")(demo_cmd)

@@ -28,9 +28,9 @@ import pandas as pd
 
 from cgx.errors import CgxError
 from cgx.report import figures
-from cgx.report.data import Store
 from cgx.report.names import label, task_name
 from cgx.report.reports import Report
+from cgx.store import Store
 
 EE_DISTANCE = "log/Metrics/ee_target_distance"
 ADV_STD = "loss/adv_std/"

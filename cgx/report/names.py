@@ -9,9 +9,10 @@ from __future__ import annotations
 from contextlib import contextmanager
 from typing import Iterator, Mapping
 
-from cgx.sim.tasks import OUTCOMES
+from cgx.contracts import OUTCOMES
 
-METHOD_ORDER = ("ppo", "ppo+ws", "mc", "mc+ws", "mc+ws-noexp")
+# The order is the store's (cgx.store.reader.group_key, task_key: methods in cgx.contracts.METHODS
+# order, then the variants; tasks in cgx.contracts.TASKS order); the names and colours are here.
 METHOD_NAMES = {
     "ppo": "PPO",
     "ppo+ws": "PPO+WS",
@@ -93,18 +94,6 @@ def label(method: str, variant: str = "") -> str:
     base = method_name(method)
     shown = _SHORT.get(variant, variant)
     return f"{base} [{shown}]" if shown else base
-
-
-def group_key(method: str, variant: str = "") -> tuple:
-    """Sort key: the base methods in the paper's order, then unknown methods, then each variant's
-    runs together (an ablation over several methods reads as one block, in the paper's order)."""
-    idx = METHOD_ORDER.index(method) if method in METHOD_ORDER else len(METHOD_ORDER)
-    return (1 if variant else 0, variant, idx, method)
-
-
-def task_key(task: str) -> tuple:
-    order = tuple(TASK_NAMES)
-    return (order.index(task) if task in order else len(order), task)
 
 
 def method_colour(method: str, variant: str = "", index: int = 0) -> str:

@@ -14,8 +14,9 @@ from pathlib import Path
 from cgx.errors import CgxError
 from cgx.report import reports
 from cgx.report.course import build_course
-from cgx.report.data import Selection, Store, split_variants
 from cgx.report.names import method_name, short_labels, task_name
+from cgx.store import Selection, Store
+from cgx.store.reader import split_variants
 
 HEADLINE = "headline"
 

@@ -1,7 +1,7 @@
 """The five method presets and the rsl_rl train_cfg each one becomes.
 
-Every number that comes from the paper lives here, once (design.md, "Paper numbers"); ``cgx methods``
-prints them. A profile (cgx.config.ProfileConfig) changes budgets, sizes and the learner settings
+The paper's PPO settings live here and its group weights and window in :mod:`cgx.contracts`, each
+once; ``cgx methods`` prints them. A profile (cgx.config.ProfileConfig) changes budgets, sizes and the learner settings
 the paper leaves open (initial action std, output-layer init, which multi-critic heads bootstrap at
 every episode end), never a method's groups, critics or the shape of its schedule. The
 weight-schedule window is stored as fractions of the run's own total updates, so the paper's
@@ -17,23 +17,13 @@ import copy
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
+from cgx.contracts import (FINAL_WEIGHTS, GROUP_NAMES, INITIAL_WEIGHTS, METHOD_GROUPS, PAPER_TOTAL_UPDATES,
+                           PAPER_WINDOW_UPDATES, WINDOW_FRACTION, schedules)
 from cgx.errors import CgxError
-from cgx.rl import schedules
-from cgx.sim.tasks import GROUP_NAMES  # the env's reward groups, in column order (one definition)
 
 ALGORITHM_CLASS = "cgx.rl.multi_critic:MultiCriticPPO"
 
-# --- the paper's numbers ----------------------------------------------------------------------
-
-INITIAL_WEIGHTS = {"task": 0.75, "exploration": 0.10, "regularisation": 0.15}
-"""Group weights at the start (and throughout, for the fixed-weight methods)."""
-FINAL_WEIGHTS = {"task": 0.75, "exploration": 0.01, "regularisation": 0.24}
-"""Group weights after the schedule window."""
-PAPER_WINDOW_UPDATES = (5000, 10000)
-"""The paper's linear window, in updates ..."""
-PAPER_TOTAL_UPDATES = 15000
-"""... of a run this long (the `paper` profile); the window scales with a run's own length."""
-WINDOW_FRACTION = (PAPER_WINDOW_UPDATES[0] / PAPER_TOTAL_UPDATES, PAPER_WINDOW_UPDATES[1] / PAPER_TOTAL_UPDATES)
+# --- the paper's numbers (the group weights and window: cgx.contracts) ------------------------
 
 PPO_SETTINGS: dict[str, Any] = {
     # Paper, Table "PPO Parameters".
@@ -92,46 +82,19 @@ class MethodPreset:
         }
 
 
-def _resolve(weights: Any) -> tuple[dict[str, float], dict[str, float], tuple[float, float]]:
-    """(initial, final, window) from a cgx.config.WeightsConfig-like object; None fields (or None) are
-    the paper's, and a partial mapping overrides only the groups it names."""
-    initial = dict(INITIAL_WEIGHTS) | dict(getattr(weights, "initial", None) or {})
-    final = dict(FINAL_WEIGHTS) | dict(getattr(weights, "final", None) or {})
-    window = getattr(weights, "window", None) or WINDOW_FRACTION
-    return initial, final, (float(window[0]), float(window[1]))
+_DESCRIPTIONS = {
+    "ppo": (False, "PPO, one critic; groups scalarised with fixed weights 0.75/0.10/0.15"),
+    "ppo+ws": (False, "PPO, one critic; the weight schedule applied to the reward (moving target)"),
+    "mc": (True, "Multi-Critic PPO, one head per group, fixed weights 0.75/0.10/0.15"),
+    "mc+ws": (True, "Multi-Critic PPO + weight schedule (the paper's method)"),
+    "mc+ws-noexp": (True, "as mc+ws without the exploration group (no contact guidance)"),
+}
 
-
-def _fixed(groups: tuple[str, ...], weights: Any = None) -> dict[str, dict]:
-    initial, _, _ = _resolve(weights)
-    return {g: {"kind": "constant", "value": float(initial[g])} for g in groups}
-
-
-def _scheduled(groups: tuple[str, ...], weights: Any = None) -> dict[str, dict]:
-    initial, final, (start, end) = _resolve(weights)
-    out = {}
-    for g in groups:
-        if initial[g] == final[g]:
-            out[g] = {"kind": "constant", "value": float(initial[g])}
-        else:
-            out[g] = {"kind": "linear", "from": float(initial[g]), "to": float(final[g]),
-                      "start": start, "end": end, "unit": "fraction"}
-    return out
-
-
-_ALL = GROUP_NAMES
-_NOEXP = ("task", "regularisation")
-
+# The groups each method uses and the shape of its schedule are cgx.contracts' (the reports draw
+# the presets' schedules too); the critic and the description are the learner's.
 PRESETS: dict[str, MethodPreset] = {
-    "ppo": MethodPreset("ppo", "PPO, one critic; groups scalarised with fixed weights 0.75/0.10/0.15",
-                        False, _ALL, _fixed(_ALL)),
-    "ppo+ws": MethodPreset("ppo+ws", "PPO, one critic; the weight schedule applied to the reward (moving target)",
-                           False, _ALL, _scheduled(_ALL)),
-    "mc": MethodPreset("mc", "Multi-Critic PPO, one head per group, fixed weights 0.75/0.10/0.15",
-                       True, _ALL, _fixed(_ALL)),
-    "mc+ws": MethodPreset("mc+ws", "Multi-Critic PPO + weight schedule (the paper's method)",
-                          True, _ALL, _scheduled(_ALL)),
-    "mc+ws-noexp": MethodPreset("mc+ws-noexp", "as mc+ws without the exploration group (no contact guidance)",
-                                True, _NOEXP, _scheduled(_NOEXP)),
+    name: MethodPreset(name, description, multi_critic, METHOD_GROUPS[name], schedules.preset_schedules(name))
+    for name, (multi_critic, description) in _DESCRIPTIONS.items()
 }
 
 
@@ -142,9 +105,8 @@ def method_schedules(method: str, weights: Any = None) -> dict[str, dict]:
     The method decides the *shape* (fixed at the initial weights, or linear from initial to final
     over the window) and which groups it uses; the numbers come from ``weights``.
     """
-    preset = get_preset(method)
-    shaped = _scheduled if any(s["kind"] == "linear" for s in preset.schedules.values()) else _fixed
-    return shaped(preset.groups, weights)
+    get_preset(method)
+    return schedules.preset_schedules(method, weights)
 
 
 def get_preset(method: str) -> MethodPreset:
@@ -158,8 +120,8 @@ def group_weights(method: str, update: float, total_updates: int) -> list[float]
 
     A group the method does not use has weight 0.
     """
-    preset = get_preset(method)
-    return schedules.weights(preset.schedules, GROUP_NAMES, update, total_updates)
+    get_preset(method)  # an unknown method: the error that names the presets
+    return schedules.preset_weights(method, update, total_updates)
 
 
 def network_cfgs(profile: Any) -> tuple[dict, dict]:
@@ -185,6 +147,20 @@ def network_cfgs(profile: Any) -> tuple[dict, dict]:
         actor["distribution_cfg"]["std_range"] = [float(x) for x in std_range]
     critic = dict(base)
     return actor, critic
+
+
+# rsl_rl's logger settings: chosen per machine (cgx.config.LoggingConfig), never part of a run
+LOGGING_KEYS = ("logger", "wandb_project", "neptune_project")
+
+
+def with_logger(train_cfg: Mapping[str, Any], logger: str, project: str | None = None) -> dict:
+    """A copy of ``train_cfg`` for the runner that trains it, writing its logs with ``logger``
+    (tensorboard, wandb or neptune; ``project``: the W&B or Neptune project)."""
+    cfg = copy.deepcopy(dict(train_cfg))
+    cfg["logger"] = logger
+    if project is not None and logger in ("wandb", "neptune"):
+        cfg[f"{logger}_project"] = project
+    return cfg
 
 
 def build_train_cfg(method: str, profile: Any, overrides: Mapping[str, Any] | None = None,
@@ -228,7 +204,7 @@ def build_train_cfg(method: str, profile: Any, overrides: Mapping[str, Any] | No
         "algorithm": algorithm,
         "actor": actor,
         "critic": critic,
-        "logger": "tensorboard",
+        "logger": "tensorboard",  # as every run was hashed; the runner gets the configured one (with_logger)
         "check_for_nan": True,
         "torch_compile_mode": None,
         "method": method,
@@ -241,6 +217,9 @@ def build_train_cfg(method: str, profile: Any, overrides: Mapping[str, Any] | No
 
 def _set_dotted(cfg: dict, key: str, value: Any) -> None:
     parts = key.split(".")
+    if parts[0] in LOGGING_KEYS:
+        raise CgxError(f"override {key} = {value!r}: the logger does not change a run's numbers, so it is no "
+                       f"variant; choose it for every run with the global `cgx --set logging.logger={value} run ...`")
     # Short form for the algorithm's own keys: "advantage_mix" means "algorithm.advantage_mix".
     if parts[0] not in cfg and parts[0] in cfg["algorithm"]:
         parts = ["algorithm", *parts]
@@ -295,7 +274,7 @@ def describe(weights: Any = None) -> dict[str, Any]:
 
 def _configured(weights: Any) -> dict[str, Any] | None:
     """The resolved (initial, final, window) when ``weights`` differs from the paper's, else None."""
-    initial, final, window = _resolve(weights)
+    initial, final, window = schedules.resolve_weights(weights)
     if (initial, final, window) == (dict(INITIAL_WEIGHTS), dict(FINAL_WEIGHTS), WINDOW_FRACTION):
         return None
     return {"initial": initial, "final": final, "window": list(window)}

@@ -32,6 +32,7 @@ bootstraps; the failure is the simulator's, not a terminal state) and is not rep
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -42,6 +43,7 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
+from cgx.contracts import GROUP_NAMES, INITIAL_WEIGHTS, OUTCOMES
 from cgx.sim import robot as R
 from cgx.sim import scene as S
 from cgx.sim.kinematics import (ArmFK, arm_site_yaw_rows, cross_rows, norm_rows, quat_axes_rows, quat_mul_const_rows,
@@ -49,9 +51,8 @@ from cgx.sim.kinematics import (ArmFK, arm_site_yaw_rows, cross_rows, norm_rows,
                                 rotate_about_parts_rows, tilt_deg_rows)
 from cgx.sim.mdp import events, observations, outcomes, rewards_fused, terminations
 from cgx.sim.physics import RolloutPhysics
-from cgx.sim.tasks import GROUP_NAMES, OUTCOMES
 
-DEFAULT_GROUP_WEIGHTS = (0.75, 0.1, 0.15)  # the paper's initial weights (cgx.rl schedules them)
+DEFAULT_GROUP_WEIGHTS = tuple(INITIAL_WEIGHTS[g] for g in GROUP_NAMES)  # until the learner sets its schedule's
 POLICY_OBS_DIM = 42  # one frame of the policy group (observations.POLICY); the critic group adds 11
 
 
@@ -958,8 +959,6 @@ class CgxVecEnv(VecEnv):
     # ------------------------------------------------------------------ benchmarking
     def raw_rollout_seconds(self, steps: int) -> float:
         """Seconds for ``steps`` control steps of bare ``mujoco.rollout`` on the same models/buffers."""
-        import time
-
         state = self.state.copy()
         t = time.perf_counter()
         for _ in range(steps):
@@ -973,8 +972,6 @@ class CgxVecEnv(VecEnv):
         """Seconds of bare ``mujoco.rollout`` for recorded control steps: each (state before the
         step, its controls) is loaded untimed, then one physics call + the state copy-back is timed,
         as in :meth:`step`. The env's state and controls are restored afterwards."""
-        import time
-
         keep = self.state.copy(), self.ctrl.copy()
         dt = 0.0
         for state0, ctrl in inputs:

@@ -2,7 +2,7 @@
 0.5 s of each episode. python coll.py RUN_REF CHECKPOINT DB [N]   (RUN_REF: a run id in DB, or a run folder)"""
 import sys, math, torch, numpy as np, statistics as stt
 from collections import Counter, defaultdict
-from cgx.report.playback import open_run, load_env_and_policy
+from cgx.experiments.rollout import open_run, load_env_and_policy
 from cgx.sim.tasks import OUTCOMES
 torch.set_num_threads(2)
 h = open_run(sys.argv[1], sys.argv[3])

@@ -16,7 +16,7 @@ import argparse
 
 import pandas as pd
 
-from cgx.experiments.store import Store
+from cgx.store import Store
 
 GROUPS = ("task", "exploration", "regularisation")
 

@@ -10,7 +10,7 @@ from collections import Counter
 import torch
 
 from cgx.experiments.evaluate import collect_episodes
-from cgx.report.playback import load_env_and_policy, open_run
+from cgx.experiments.rollout import load_env_and_policy, open_run
 
 ap = argparse.ArgumentParser()
 ap.add_argument("run")

@@ -20,7 +20,7 @@ import torch
 from cgx.config import resolve_raw
 from cgx.experiments import checkpoints as ck
 from cgx.experiments.identity import git_info
-from cgx.experiments.store import Store
+from cgx.store import Store
 from cgx.experiments.sweep import plan_runs
 from cgx.experiments.train import store_config, write_run_files
 

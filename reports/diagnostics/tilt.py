@@ -9,7 +9,7 @@ from collections import Counter, defaultdict
 import numpy as np
 import torch
 
-from cgx.report.playback import load_env_and_policy, open_run
+from cgx.experiments.rollout import load_env_and_policy, open_run
 from cgx.sim.tasks import OUTCOMES
 
 torch.set_num_threads(1)

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from cgx.experiments.store import Store
-from cgx.sim.tasks import OUTCOMES
+from cgx.store import Store
+from cgx.contracts import OUTCOMES
 
 pytest.importorskip("mujoco")
 pytest.importorskip("cgx.sim.tasks.box_push")

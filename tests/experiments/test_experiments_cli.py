@@ -11,8 +11,8 @@ import pytest
 from typer.testing import CliRunner
 
 from cgx.cli import app
-from cgx.experiments.store import Store
-from cgx.sim.tasks import OUTCOMES
+from cgx.store import Store
+from cgx.contracts import OUTCOMES
 
 from experiments_helpers import ROOT, write_config
 

@@ -356,7 +356,8 @@ def test_write_leaves_nothing_half_written(tmp_path):
 
 def test_goals_figure_and_rollout_guard(tmp_path):
     from cgx.report import figures
-    from cgx.report.reports import Report, goal_rollout, write
+    from cgx.play.goals import goal_rollout
+    from cgx.report.reports import Report, write
 
     goals = np.array([[1.5, 0.0], [0.0, 1.5], [-1.5, 0.0], [0.0, -1.5]])
     rows = []
@@ -371,7 +372,7 @@ def test_goals_figure_and_rollout_guard(tmp_path):
     write(Report("goals", paths, fig), tmp_path)
     assert_figure(tmp_path, "goals")
 
-    from cgx.rl.toy_env import make_env
+    from cgx.sim.tasks.toy_push import make_env
 
     with pytest.raises(Exception, match="reset_with"):
         goal_rollout(make_env(None, num_envs=2, seed=0), None, goals[:2], (-1.2, 0.0, 0.0))
@@ -418,7 +419,7 @@ def test_stats_ci_contains_the_true_value_on_a_large_store(tmp_path):
 
 
 def test_groups_sort_plain_methods_first_then_each_variant_as_a_block():
-    from cgx.report.names import group_key
+    from cgx.store.reader import group_key
 
     groups = [("mc+ws", "b"), ("ppo", "b"), ("mc+ws", "a"), ("mc+ws", ""), ("ppo", ""), ("ppo+ws", "b")]
     assert sorted(groups, key=lambda g: group_key(*g)) == [
@@ -428,7 +429,7 @@ def test_groups_sort_plain_methods_first_then_each_variant_as_a_block():
 def test_a_thin_export_imports_to_the_same_curves_and_schedule(tmp_path):
     """`cgx db export --for-reports` keeps a fraction of the metrics; a store imported from it gives the
     curves and schedule the whole store gives (500 updates: the curves are decimated every 3rd)."""
-    from cgx.experiments.store import Store
+    from cgx.store import Store
 
     full = tmp_path / "full.sqlite"
     with Store(full) as s:

@@ -57,7 +57,7 @@ def smoke_run(tmp_path_factory, box_assets) -> SmokeRun:
     from rsl_rl.runners import OnPolicyRunner
 
     from cgx.config import from_raw, resolve_raw
-    from cgx.experiments.store import Store
+    from cgx.store import Store
     from cgx.rl.methods import build_train_cfg
     from cgx.sim.tasks import make_env
 

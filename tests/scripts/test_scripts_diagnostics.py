@@ -108,7 +108,7 @@ ADV_STD = {"task": 1.0, "exploration": 2.0, "regularisation": 4.0}
 def head_store(tmp_path):
     """A multi-critic run that logged its per-head advantage spread (updates 1-4) and a PPO run that
     logged only the mixed one."""
-    from cgx.experiments.store import Store
+    from cgx.store import Store
 
     db = tmp_path / "results.sqlite"
     with Store(db) as store:
@@ -169,7 +169,7 @@ def seed_source(tmp_path):
     """A store with a box run (seed 0) that has checkpoints and metrics at updates 1-3."""
     import torch
 
-    from cgx.experiments.store import Store
+    from cgx.store import Store
 
     run_dir = tmp_path / "runs" / "source"
     (run_dir / "checkpoints").mkdir(parents=True)
@@ -190,7 +190,7 @@ def test_diagnostics_seed_from(run_script, seed_source, tmp_path):
     import torch
 
     from cgx.config import resolve_raw
-    from cgx.experiments.store import Store
+    from cgx.store import Store
 
     db, src = seed_source
     ablation = _ablation_for(resolve_raw()[0], "mc+ws", "box_push")
