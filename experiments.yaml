@@ -1,5 +1,5 @@
 # cgx experiment configuration. Every key is validated (cgx/config.py); override any of them on the
-# command line with --set a.b=c. Paper numbers: see ../shared/design.md, "Paper numbers".
+# command line with --set a.b=c. The paper's own numbers, beside cgx's: reports/README.md; the code's layers: docs/design.md.
 
 assets:
   out: assets
