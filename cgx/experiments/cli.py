@@ -509,8 +509,9 @@ def register(app: typer.Typer) -> None:
                                                  "byte-stable; metrics: ~6x smaller), which `cgx db import` reads "
                                                  "too (repeatable; default: plain CSV)."),
         carry: bool = typer.Option(False, "--carry", help="Also DIR/checkpoints/<id>/: the newest checkpoint of "
-                                   "every unfinished run, with all its metrics rows, so that `cgx db import` on "
-                                   "another machine lets `cgx run` resume it there (2 MB a run at the cpu profile)."),
+                                   "every unfinished run, with all its metrics rows (with --for-reports: every row of "
+                                   "the metrics the reports read), so that `cgx db import` on another machine "
+                                   "lets `cgx run` resume it there (2 MB a run at the cpu profile)."),
     ) -> None:
         """Export the store's tables as CSV (and with --carry the unfinished runs' checkpoints)."""
 
@@ -530,9 +531,14 @@ def register(app: typer.Typer) -> None:
                     wanted, live = carry_mod.pick_checkpoints(store)
                 flt = thin
                 if thin is not None and unfinished:
-                    def flt(df):  # a carried run's curve is thinned when it is exported finished
-                        whole = df["run_id"].isin(unfinished)
-                        return df[whole | df.index.isin(thin(df[~whole]).index)]
+                    from cgx.store.thin import report_metric
+
+                    def flt(df):
+                        # a carried run keeps every row of the metrics the reports read, so that its
+                        # curve is thinned as a straight run's once it is exported finished; the rest
+                        # of its training log stays on the machine that trained it
+                        whole = (df["run_id"].isin(unfinished) & report_metric(df["name"])).to_numpy()
+                        return df[whole | df.index.isin(thin(df[~df["run_id"].isin(unfinished)]).index)]
                 for p in store.export_csv(csv, table, metrics_filter=flt, gzip=gzip):
                     console.print(str(p), highlight=False, soft_wrap=True)
                 if carry:

@@ -117,23 +117,21 @@ def planned_weights(config: dict, total_updates: int) -> pd.DataFrame:
 
 def _planned_window(planned: pd.DataFrame) -> tuple[int, int] | None:
     """(first, last) update of the planned schedule's moving part (None: all weights fixed)."""
-    moving = []
-    for _, s in planned.groupby("group"):
-        v, u = s["value"].to_numpy(), s["update"].to_numpy()
-        changed = np.flatnonzero(np.diff(v) != 0)
-        if changed.size:
-            moving += [u[changed[0]], u[changed[-1] + 1]]
-    return (int(min(moving)), int(max(moving))) if moving else None
+    return _moving_span(planned.rename(columns={"group": "name"}), tol=0.0)
 
 
 def _window(metrics: pd.DataFrame, tol: float = 1e-9) -> tuple[int, int] | None:
     """(first, last) update at which any logged group weight changed: the schedule's window as it
     ran (None for fixed weights or no weight rows)."""
-    w = metrics[metrics["name"].str.startswith(WEIGHT)].sort_values("update")
+    return _moving_span(metrics[metrics["name"].str.startswith(WEIGHT)], tol)
+
+
+def _moving_span(rows: pd.DataFrame, tol: float) -> tuple[int, int] | None:
+    """(first, last) update between which some series (rows of name, update, value) changes by
+    more than ``tol`` from one row to the next; None if none does."""
     moving = []
-    for _, s in w.groupby("name"):
-        v = s["value"].to_numpy()
-        u = s["update"].to_numpy()
+    for _, s in rows.sort_values("update").groupby("name"):
+        v, u = s["value"].to_numpy(), s["update"].to_numpy()
         changed = np.flatnonzero(np.abs(np.diff(v)) > tol)
         if changed.size:
             moving += [int(u[changed[0]]), int(u[changed[-1] + 1])]

@@ -35,6 +35,13 @@ def curve_metric_names() -> list[str]:
     return ["success_rate", "samples"] + [f"{p}{g}" for g in GROUP_NAMES for p in (EPISODE_GROUP, "reward/")]
 
 
+def report_metric(names: pd.Series) -> pd.Series:
+    """Which metric names any report reads (the curves', the weights, the heads' spreads, the
+    hook-to-target distance): boolean, per row."""
+    return (names.isin(curve_metric_names()) | names.str.startswith(("weight/", "loss/adv_std/"))
+            | (names == "log/Metrics/ee_target_distance"))
+
+
 def thin_for_reports(metrics: pd.DataFrame) -> pd.DataFrame:
     """The rows of a metrics table (run_id, update, name, value) that the reports read: the curve
     metrics at the updates :func:`curve_updates` shows and every ``weight/*`` row (the schedule's

@@ -368,10 +368,11 @@ def test_a_dead_pool_worker_marks_its_runs_failed_instead_of_stopping_the_sweep(
 
 
 def test_an_interrupted_run_carried_in_an_export_resumes_on_another_machine(tmp_path, monkeypatch):
-    """`cgx db export --carry` takes an unfinished run's newest checkpoint (and all its metrics, even
-    with --for-reports); `cgx db import` in a fresh folder puts it where `cgx run` looks, and the
-    resumed run ends with the weights and metrics of a run that went straight through. A second
-    import onto a folder that holds checkpoints is refused before the store is written."""
+    """`cgx db export --carry` takes an unfinished run's newest checkpoint (and every row of the
+    metrics the reports read, even with --for-reports); `cgx db import` in a fresh folder puts it
+    where `cgx run` looks, and the resumed run ends with the weights and report metrics of a run
+    that went straight through (all metrics, carried without --for-reports). A second import onto
+    a folder that holds checkpoints is refused before the store is written."""
     import pandas as pd
     import torch
     from typer.testing import CliRunner
@@ -403,10 +404,14 @@ def test_an_interrupted_run_carried_in_an_export_resumes_on_another_machine(tmp_
                 train(spec, root / "results.sqlite", on_update=crash)
         return spec
 
-    def metrics(db: Path):
+    def metrics(db: Path, reports_only: bool = False):
+        from cgx.store.thin import report_metric
+
         with Store(db) as s:
             m = s.metrics_df().drop(columns=["run_id"])
         m = m[~m["name"].isin(["samples_per_s", "loss/learning_time", "loss/collection_time"])]
+        if reports_only:
+            m = m[report_metric(m["name"]).to_numpy()]
         return m.sort_values(["update", "name"]).reset_index(drop=True)
 
     straight = trained(tmp_path / "straight", None)
@@ -447,7 +452,9 @@ def test_an_interrupted_run_carried_in_an_export_resumes_on_another_machine(tmp_
     final = lambda run_dir: torch.load(ck.checkpoint_path(run_dir, 6), weights_only=False)["actor_state_dict"]  # noqa: E731
     w_straight, w_carried = final(straight.run_dir), final(row["run_dir"])
     assert all(torch.equal(w_straight[k], w_carried[k]) for k in w_straight)
-    pd.testing.assert_frame_equal(metrics(tmp_path / "straight/results.sqlite"), metrics(tmp_path / "b/results.sqlite"))
+    pd.testing.assert_frame_equal(metrics(tmp_path / "straight/results.sqlite", reports_only=True),
+                                  metrics(tmp_path / "b/results.sqlite", reports_only=True))
+    assert len(metrics(tmp_path / "b/results.sqlite")) < len(metrics(tmp_path / "straight/results.sqlite"))
 
     # the run is finished now: exporting again drops its carried checkpoint
     out = cgx(tmp_path / "b", "db", "export", "--csv", str(tmp_path / "carry"), "--carry")
@@ -459,6 +466,14 @@ def test_an_interrupted_run_carried_in_an_export_resumes_on_another_machine(tmp_
     out = cgx(tmp_path / "b", "db", "import", "--csv", str(tmp_path / "carry2"), "--db", "other.sqlite")
     assert out.exit_code != 0 and "already holds checkpoints" in out.output
     assert not (tmp_path / "b/other.sqlite").exists()
+
+    # carried without --for-reports, the resumed run has every metric of the straight one
+    out = cgx(tmp_path / "c", "db", "import", "--csv", str(tmp_path / "carry2"))
+    assert out.exit_code == 0, out.output
+    out = cgx(tmp_path / "c", "run", "--task", "toy_push", "--method", "mc+ws", "--seed-list", "0",
+              "--profile", "smoke", "--no-eval", "--jobs", "1")
+    assert out.exit_code == 0, out.output
+    pd.testing.assert_frame_equal(metrics(tmp_path / "straight/results.sqlite"), metrics(tmp_path / "c/results.sqlite"))
 
 
 @pytest.mark.parametrize("text, seconds", [("90m", 5400), ("2h", 7200), ("1h30m", 5400), ("45s", 45),

@@ -1,0 +1,86 @@
+"""The committed results stay valid: re-evaluating a carried checkpoint gives the stored episodes.
+
+Why: the config hash says a stored run would train the same way, but only running its policy again
+shows that today's env, observations and evaluation still give the numbers in the store. Every
+checkpoint that ``reports/export`` carries and that the export holds a mean-action evaluation of is
+evaluated again, on the assets built afresh from the run's own generator config, and each episode's
+outcome, distance, tilt and displacement must equal the stored row. Slow (assets build and one
+evaluation per checkpoint, a few minutes): ``pytest -m slow``.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import gzip
+import json
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+EXPORT = ROOT / "reports" / "export"
+COLUMNS = ("episode", "outcome", "success", "final_distance", "max_tilt", "displacement")
+
+
+def _read(table: str) -> list[dict]:
+    plain, packed = EXPORT / f"{table}.csv", EXPORT / f"{table}.csv.gz"
+    opener = (lambda: gzip.open(packed, "rt", newline="")) if packed.exists() else (lambda: plain.open(newline=""))
+    with opener() as f:
+        return list(csv.DictReader(f))
+
+
+def _carried_with_evaluations() -> list[tuple[int, int]]:
+    """(run id, checkpoint) of every carried checkpoint the export has mean-action episodes of."""
+    evaluated = {(int(r["run_id"]), int(r["checkpoint"])) for r in _read("episodes") if r["deterministic"] == "1"}
+    out = []
+    for folder in sorted((EXPORT / "checkpoints").glob("*")):
+        for f in folder.glob("model_*.pt"):
+            key = (int(folder.name), int(f.stem.split("_")[1]))
+            if key in evaluated:
+                out.append(key)
+    return out
+
+
+def _same(a: str, b: str) -> bool:
+    if a == b:
+        return True
+    try:
+        return float(a) == float(b)
+    except ValueError:
+        return False
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("run_id, checkpoint", _carried_with_evaluations() or [pytest.param(0, 0, marks=pytest.mark.skip(
+    reason="reports/export carries no checkpoint with a stored evaluation"))])
+def test_a_carried_checkpoint_evaluates_to_its_stored_episodes(tmp_path, run_id, checkpoint):
+    from cgx.assets.library import build_sets
+    from cgx.config import from_raw
+    from cgx.experiments.evaluate import evaluate_run
+    from cgx.store import Store
+
+    db = tmp_path / "results.sqlite"
+    with Store(db) as store:
+        store.import_csv(EXPORT)
+        run = dict(store.get_run(run_id))
+        stored_cfg = json.loads(run["config_json"])
+        cfg = from_raw(copy.deepcopy(stored_cfg["raw"]), stored_cfg.get("source", "<store>"))
+        cfg.assets.out = str(tmp_path / "assets")
+        sets = list(cfg.tasks[run["task"]].sets)
+        build_sets(cfg.assets, Path(cfg.assets.out), only=sets, jobs=1, progress=False)
+        run_dir = tmp_path / "run"
+        (run_dir / "checkpoints").mkdir(parents=True)
+        src = EXPORT / "checkpoints" / str(run_id) / f"model_{checkpoint}.pt"
+        (run_dir / "checkpoints" / src.name).write_bytes(src.read_bytes())
+        run["run_dir"] = str(run_dir)
+        want = [r for r in _read("episodes") if int(r["run_id"]) == run_id and int(r["checkpoint"]) == checkpoint
+                and r["deterministic"] == "1"]
+        evaluate_run(store, run, checkpoint=checkpoint, episodes=len(want), deterministic=True, config=cfg)
+        got = store.episodes_df(deterministic=True, expand_extras=False)
+    got = got[(got["run_id"] == run_id) & (got["checkpoint"] == checkpoint)].sort_values("episode")
+    assert len(got) == len(want)
+    want = sorted(want, key=lambda r: int(r["episode"]))
+    diff = [(w["episode"], c, w[c], g[c]) for w, (_, g) in zip(want, got.astype(str).iterrows()) for c in COLUMNS
+            if not _same(w[c], g[c])]
+    assert not diff, f"run {run_id}, checkpoint {checkpoint}: episodes that changed (episode, column, stored, now): {diff[:10]}"
