@@ -40,21 +40,31 @@ assets:
     height_band: [0.15, 1.0]    # reachable heights (m); below 0.15 m the hook-height penalty (-5000) dominates
 
 tasks:
-  # Task options beyond the paper's terms (why: reports/tuning.md):
-  #   friction           object friction range at reset (null: the paper's [0.2, 1.5]). MuJoCo uses the
-  #                      larger friction of a contact pair (PhysX/Isaac Lab averages by default), and a
-  #                      box of width w pushed at height h tips before it slides when h > w / (2 mu):
+  # A task's terms are declared in its task file (cgx/sim/tasks/*.py); any of them changes here by
+  # path, checked against the task's own names (`cgx config --task box_push` prints them all):
+  #   rewards.<term>.weight | group | params.<p>   e.g. rewards.object_velocity_to_goal.params.max_speed: 0.3
+  #   terminations.<term>.enabled | params.<p>     base_contact, object_tipped (max_tilt_deg)
+  #   events.<term>.params.<p>                     reset_object, reset_robot, randomize_friction, randomize_mass
+  #   outcome_rules.<p>, sim.<p>                   success_radius, min_displacement; episode_length_s, substeps
+  # The options below are shorthands for such paths (cgx.sim.tasks.spec.SHORTHANDS; why they exist:
+  # reports/tuning.md):
+  #   friction           events.randomize_friction.params.range (null: the paper's [0.2, 1.5]). MuJoCo
+  #                      uses the larger friction of a contact pair (PhysX/Isaac Lab averages by default),
+  #                      and a box of width w pushed at height h tips before it slides when h > w / (2 mu):
   #                      with mu up to 1.5 most pushes tip a 0.3 m box.
-  #   position_tracking  absolute (the paper's 1 - tanh(d)) or relative (tanh(d0) - tanh(d): no alive
-  #                      bonus, so ending an episode early is not a loss of "free" task reward)
-  #   failure_penalty    task reward -penalty on the step an episode fails (collision or tipover)
-  #   robot_start        around (any bearing from the object) or behind (within +-robot_start_deg of
-  #                      the object's far side from the goal: pushing straight ahead is progress)
-  #   contact_sharp_std  null (the exploration kernel exp(-d / 0.5)) or a length s: the mean of that
-  #                      and exp(-d / s), which peaks on the candidates instead of their centre
-  #   object_speed_cap   null (the velocity term pays up to 1 m/s) or a speed: where it stops paying
-  #   substeps           null (4 physics steps of 0.005 s a 0.02 s control step) or another count:
-  #                      2 (0.01 s steps) halves the physics cost, and is another simulation
+  #   position_tracking  relative: rewards.object_position_tracking.params.relative (tanh(d0) - tanh(d):
+  #                      no alive bonus); absolute: the paper's 1 - tanh(d)
+  #   failure_penalty    rewards.failure_termination.weight = -penalty / 0.02 (task reward -penalty on the
+  #                      step an episode fails: collision or tipover)
+  #   robot_start        behind: events.reset_robot.params.behind_deg = robot_start_deg (the robot within
+  #                      +-deg of the object's far side from the goal); around: any bearing
+  #   contact_sharp_std  rewards.ee_contact_tracking.params.sharp_std: the mean of exp(-d / 0.5) and
+  #                      exp(-d / s), which peaks on the candidates instead of their centre
+  #   object_speed_cap   rewards.object_velocity_to_goal.params.max_speed (null: 1 m/s)
+  #   substeps           sim.substeps (null: 4 physics steps of 0.005 s a 0.02 s control step; 2 halves
+  #                      the physics cost and is another simulation)
+  #   base_contact       penalise: terminations.base_contact.enabled false and rewards.base_contact.weight
+  #                      = -base_contact_penalty / 0.02 (null penalty: 1.0)
   box_push:
     sets: [boxes]
     episode_length_s: 20.0
@@ -639,13 +649,18 @@ ablations:
   dishwasher-capped:
     # The dishwasher at the box comparison's settings: exploration-led weights, the std clamped, no
     # multi-critic head bootstrapped at failures. The paper compares MC+WS with PPO here (arm joints
-    # near their limits: 59 % fewer steps with MC+WS).
+    # near their limits: 59 % fewer steps with MC+WS). The hook-height penalty starts at 0.05 m, not
+    # 0.15: a door pulled open leaves the hook 5-10 cm above the floor with the bar inside it, which
+    # costs about -1200 to -1900 an episode at 0.15 m against about +110 of task reward
+    # (reports/diagnostics/dishwasher_pull.py: a scripted tilted-hook pull opens the door to ~87 deg
+    # in 4 of 4 envs at the task's other defaults).
     method: [mc+ws, ppo]
     tasks: [dishwasher_open]
-    description: "dishwasher opening at capped-no-failure-bootstrap's settings"
+    description: "dishwasher opening at capped-no-failure-bootstrap's settings, hook-height penalty from 0.05 m"
     set:
       weights.initial: {task: 0.1, exploration: 0.75}
       weights.window: [0.125, 0.375]
       profiles.cpu.updates: 1200
       profiles.cpu.std_range: [0.1, 0.2]
       profiles.cpu.terminal_bootstrap_groups: []
+      tasks.dishwasher_open.rewards.hook_height.params.min_height: 0.05

@@ -51,18 +51,39 @@ def _root(
 
 
 @app.command("config")
-def config_show(ctx: typer.Context, as_json: bool = typer.Option(False, "--json", help="Print as JSON.")) -> None:
+def config_show(ctx: typer.Context, as_json: bool = typer.Option(False, "--json", help="Print as JSON."),
+                task: Optional[str] = typer.Option(
+                    None, "--task", metavar="NAME",
+                    help="Print this task's resolved terms instead: every reward term (function, weight, "
+                         "group, params; weight 0 is off), termination, event, outcome rule and sim setting, "
+                         "after experiments.yaml's and --set's changes. Change one by its path, e.g. "
+                         "--set tasks.box_push.rewards.object_velocity_to_goal.params.max_speed=0.3.")) -> None:
     """Validate experiments.yaml (with any --set overrides) and print the resolved config."""
     from cgx.console import get_config, print_json, user_errors
 
     cfg = user_errors(get_config)(ctx)
+    if task is not None:
+        from cgx.sim.tasks.spec import SPECS, spec_of
+
+        if task not in SPECS:
+            user_errors(_no_spec)(task, list(SPECS))
+        data = user_errors(spec_of)(task, cfg.tasks.get(task)).describe()
+        header = f"# {cfg.source}: task {task}, resolved"
+    else:
+        data, header = cfg.to_dict(), f"# {cfg.source}: valid"
     if as_json:
-        print_json(cfg.to_dict())
+        print_json(data)
     else:
         import yaml
 
-        typer.echo(f"# {cfg.source}: valid")
-        typer.echo(yaml.safe_dump(cfg.to_dict(), sort_keys=False, default_flow_style=None).rstrip())
+        typer.echo(header)
+        typer.echo(yaml.safe_dump(data, sort_keys=False, default_flow_style=None).rstrip())
+
+
+def _no_spec(task: str, known: list[str]) -> None:
+    from cgx.errors import CgxError
+
+    raise CgxError(f"--task {task}: no declared terms (tasks with a spec: {', '.join(known)})")
 
 
 for _module in AREAS:

@@ -146,7 +146,17 @@ class AssetsConfig:
 
 @dataclass
 class TaskConfig:
-    """Which asset sets a task draws its objects from, and episode settings."""
+    """Which asset sets a task draws its objects from, and changes to the task's declared terms.
+
+    ``rewards``, ``observations``, ``terminations``, ``events``, ``outcome_rules`` and ``sim`` change
+    the task file's declaration by path (``rewards.<term>.weight | group | params.<p>``,
+    ``observations.<group>.<term>.enabled``, ``terminations.<term>.enabled | params.<p>``,
+    ``events.<term>.params.<p>``, ``outcome_rules.<p>``, ``sim.<p>``); they are checked against the
+    task's own terms when its env is built or a run is planned (cgx.sim.tasks.spec;
+    ``cgx config --task NAME`` prints the result). ``episode_length_s``, ``goal_radius`` and the
+    options after them are shorthands for such paths (cgx.sim.tasks.spec.SHORTHANDS), kept
+    because stored runs were configured with them.
+    """
 
     sets: list[str] = field(default_factory=list)
     episode_length_s: float = 20.0
@@ -180,6 +190,22 @@ class TaskConfig:
     base_contact_penalty: float | None = None
     """Regularisation-group reward per base-object contact step under ``penalise``: -penalty (None:
     1.0, twice the most the task group pays in a step, so pushing with the base never pays)."""
+    rewards: dict[str, Any] | None = None
+    """Per reward term: ``weight`` (0: off), ``group``, ``params`` (the term function's keywords)."""
+    observations: dict[str, Any] | None = None
+    """Per observation group (``policy``, ``critic``) and term: ``enabled``."""
+    terminations: dict[str, Any] | None = None
+    """Per termination (``base_contact``, ``object_tipped``): ``enabled``, ``params``."""
+    events: dict[str, Any] | None = None
+    """Per event (``reset_object``, ``reset_robot``, ``randomize_friction``, ``randomize_mass``): ``params``."""
+    outcome_rules: dict[str, Any] | None = None
+    """Outcome rules: ``success_radius``, ``min_displacement``, ``joint_limit_fraction``."""
+    sim: dict[str, Any] | None = None
+    """``episode_length_s``, ``substeps``, ``floor_friction``."""
+    factory: str | None = None
+    """A ``"module:attr"`` path to the env factory of a task cgx does not ship (``mypkg.tasks:make_env``),
+    imported when its env is built or a run is planned; None: cgx's own task of this name, or a
+    ``cgx.tasks`` entry point. A task with a factory needs no asset sets."""
 
 
 @dataclass
@@ -494,6 +520,10 @@ def _validate(cfg: Config) -> None:
                sel.folder, "must be a folder inside the reports folder")
     known_sets = {_yaml_key(x.name) for x in dataclasses.fields(AssetSetsConfig)}
     for name, t in cfg.tasks.items():
+        if t.factory is not None:  # its shape only: importing it is the registry's, when it is used
+            module, sep, attr = t.factory.partition(":")
+            _check(bool(sep) and all(p.isidentifier() for p in module.split(".") + attr.split(".")), f,
+                   f"tasks.{name}.factory", t.factory, "must be 'module:attribute', e.g. mypkg.tasks:make_env")
         for i, s in enumerate(t.sets):
             # An imported set (``cgx assets import --set NAME``) is known by its manifest on disk.
             imported = (Path(cfg.assets.out) / s / "manifest.json").exists()

@@ -58,6 +58,7 @@ def test_the_store_accepts_exactly_the_outcomes(tmp_path):
 
     import pytest
 
+    from cgx.errors import CgxError
     from cgx.store import Store
 
     with Store(tmp_path / "s.sqlite") as store:
@@ -65,8 +66,13 @@ def test_the_store_accepts_exactly_the_outcomes(tmp_path):
                                        config_hash="h", total_updates=1, run_dir=str(tmp_path))
         for i, name in enumerate(contracts.OUTCOMES):
             store.write_episodes(run_id, i, True, [{"episode": 0, "outcome": name, "success": name == "success"}])
-        with pytest.raises(sqlite3.IntegrityError):
+        # a run that declares no set of its own has cgx's: write_episodes names the stray outcome ...
+        with pytest.raises(CgxError, match="outcome 'fell_over' is not one its task declares"):
             store.write_episodes(run_id, 99, True, [{"episode": 0, "outcome": "fell_over", "success": False}])
+        with pytest.raises(sqlite3.IntegrityError):  # ... and the store's trigger refuses any other writer
+            store.db.execute("INSERT INTO episodes (run_id, checkpoint, episode, outcome, success, deterministic) "
+                             "VALUES (?, 99, 0, 'fell_over', 0, 1)", [run_id])
+        assert store.episode_count(run_id) == len(contracts.OUTCOMES)
 
 
 class _Profile:

@@ -11,14 +11,17 @@ changing one of them is one edit that every layer sees.
   the reports show them; :data:`METHOD_GROUPS` and :data:`SCHEDULED_METHODS`: which groups each
   method uses and whether their weights follow the schedule (the presets' schedules are
   :func:`cgx.contracts.schedules.preset_schedules`; the rest of a preset is ``cgx.rl.methods``).
-- :data:`OUTCOMES`: the classes of a finished episode; ``extras["episodes"]["outcome"]`` indexes
-  this tuple and the store keeps the names. :data:`OUTCOME_PRECEDENCE` is the order in which they
+- :data:`OUTCOMES`: the classes of a finished episode of cgx's tasks; their
+  ``extras["episodes"]["outcome"]`` indexes this tuple (another task's, its own ``env.outcomes``)
+  and the store keeps the names. :data:`OUTCOME_PRECEDENCE` is the order in which they
   are judged (the first that applies wins; ``cgx.sim.mdp.outcomes`` implements it).
 - The paper's group weights (:data:`INITIAL_WEIGHTS`, :data:`FINAL_WEIGHTS`) and its schedule
   window (:data:`PAPER_WINDOW_UPDATES` of a :data:`PAPER_TOTAL_UPDATES` run, i.e.
   :data:`WINDOW_FRACTION` of a run's own length).
 - :mod:`cgx.contracts.schedules`: the weight-schedule specs (plain dicts inside a run's train_cfg)
   and their values at an update.
+- :mod:`cgx.contracts.outcome_sets`: the rule for an outcome set, :data:`OUTCOMES` being cgx's own
+  tasks' (a task of your own declares its own, ``env.outcomes``).
 """
 
 from __future__ import annotations

@@ -17,11 +17,11 @@ from typing import Any, Callable
 import torch
 
 from cgx.config import Config, from_raw
-from cgx.contracts import OUTCOMES
 from cgx.errors import CgxError
 from cgx.experiments import checkpoints as ck
 from cgx.experiments.rollout import close_env, load_policy, max_episode_steps, pick_checkpoint, run_policy
 from cgx.experiments.train import build_env
+from cgx.sim.tasks.env_outcomes import declared_outcomes, outcome_names
 from cgx.store import Store
 
 EPISODE_FIELDS = ("success", "completion_time", "final_distance", "displacement", "max_tilt")
@@ -37,11 +37,12 @@ def split_quota(episodes: int, num_envs: int):
 
 
 def collect_episodes(env: Any, policy: Any, episodes: int, deterministic: bool = True,
-                     max_steps: int | None = None) -> list[dict]:
+                     max_steps: int | None = None, task: str | None = None) -> list[dict]:
     """Step ``env`` with ``policy`` until every env has finished its quota; rows sorted by index.
 
     The loop is :func:`cgx.experiments.rollout.run_policy`; acceptance of finished episodes is
-    tensor ops.
+    tensor ops. Outcomes are named through the env's declared set (``env.outcomes``); one outside
+    it is a CgxError naming ``task``, raised before any row exists.
     """
     n = env.num_envs
     quota, offset = split_quota(episodes, n)
@@ -71,13 +72,14 @@ def collect_episodes(env: Any, policy: Any, episodes: int, deterministic: bool =
     index = torch.cat(index_pieces)
     order = torch.argsort(index)
     cols = {name: torch.cat(vals)[order] for name, vals in pieces.items()}
+    names = outcome_names(cols["outcome"].tolist(), declared_outcomes(env, task), task) if "outcome" in cols else []
     rows = []
     for j, ep_index in enumerate(index[order].tolist()):
         row: dict[str, Any] = {"episode": int(ep_index)}
         for name, col in cols.items():
             v = col[j].item()
             if name == "outcome":
-                row["outcome"] = OUTCOMES[int(v)]
+                row["outcome"] = names[j]
             elif name == "success":
                 row["success"] = bool(v)
             else:
@@ -113,10 +115,12 @@ def evaluate_run(store: Store, run: dict, *, checkpoint: int | None = None, epis
     try:
         policy = load_policy(env, stored["train_cfg"], checkpoint_file)
         torch.manual_seed(seed)  # the action noise of stochastic evaluation
-        rows = collect_episodes(env, policy, episodes, deterministic)
+        rows = collect_episodes(env, policy, episodes, deterministic, task=run["task"])
+        outcomes = declared_outcomes(env, run["task"])
     finally:
         close_env(env)
-    store.write_episodes(int(run["id"]), checkpoint, deterministic, rows)
+    # the declared set goes with the rows: the store checks them against it and keeps it with the run
+    store.write_episodes(int(run["id"]), checkpoint, deterministic, rows, outcomes=outcomes)
     succ = sum(r["success"] for r in rows) / len(rows) if rows else math.nan
     return {"run_id": int(run["id"]), "checkpoint": checkpoint, "episodes": len(rows), "success_rate": succ,
             "deterministic": deterministic}

@@ -33,7 +33,8 @@ EXECUTION_ONLY = ("torch_threads", "sim_threads", "save_interval", "eval_episode
 # Profile and task fields added after runs were stored: unset (None), they are left out of the hash,
 # so a finished run keeps its identity.
 ADDED_OPTIONAL = ("std_range", "contact_sharp_std", "std_schedule", "obs_history", "object_speed_cap", "substeps",
-                  "base_contact", "base_contact_penalty")
+                  "base_contact", "base_contact_penalty", "rewards", "observations", "terminations", "events",
+                  "outcome_rules", "sim", "factory")
 
 
 @dataclass

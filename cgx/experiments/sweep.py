@@ -28,7 +28,9 @@ from cgx.config import Config, ConfigError, apply_overrides, from_raw, parse_ove
 from cgx.errors import CgxError
 from cgx.rl.methods import PRESETS
 from cgx.rl.methods import build_train_cfg as learner_train_cfg
-from cgx.sim.tasks import TASKS
+from cgx.sim.tasks import check_factory
+from cgx.sim.tasks import known_tasks as registered_tasks
+from cgx.sim.tasks.spec import spec_of
 from cgx.experiments.identity import RunSpec, config_hash, identity_dict, run_dir_for
 
 METHOD_PREFIX = "method."
@@ -152,11 +154,12 @@ def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: 
     profile = profile or base.profile
     if profile not in base.profiles:
         raise ConfigError(source, "profile", profile, f"no such profile (known: {', '.join(base.profiles)})")
-    all_tasks = list(known_tasks or TASKS)
+    all_tasks = list(known_tasks or registered_tasks(base))  # cgx's, entry points, tasks.<name>.factory
     tasks = list(tasks or base.tasks)
     for t in tasks:
         if t not in all_tasks:
-            raise CgxError(f"unknown task {t!r} (known: {', '.join(all_tasks)})")
+            raise CgxError(f"unknown task {t!r} (known: {', '.join(all_tasks)}; a task of your own needs "
+                           f"tasks.{t}.factory: 'module:function' in experiments.yaml)")
     valid_methods = known_methods()
     ablations = list(ablations or [])
     for a in ablations:
@@ -205,6 +208,8 @@ def plan_runs(base_raw: dict, source: str, *, tasks: list[str] | None, methods: 
                 where = f"ablation {ablation!r}" if ablation else "--set"
                 raise CgxError(f"{where}: learner overrides {method_over!r} rejected: {err}") from None
             for task in on_tasks:
+                check_factory(task, cfg)  # a factory path that does not import: one line, before anything is written
+                spec_of(task, cfg.tasks.get(task))  # a term, param or value the task does not declare: one line, now
                 ident = identity_dict(cfg, task, method, cfg_over | {f"method.{k}": v for k, v in method_over.items()},
                                       train_cfg)
                 h = config_hash(ident)

@@ -39,7 +39,6 @@ import yaml
 from rsl_rl.runners import OnPolicyRunner
 
 from cgx.contracts import GROUP_NAMES as GROUPS
-from cgx.contracts import OUTCOMES
 from cgx.errors import CgxError
 from cgx.experiments import checkpoints as ck
 from cgx.experiments import stop as stop_flag
@@ -48,6 +47,7 @@ from cgx.experiments.identity import RunSpec, store_config
 from cgx.experiments.lock import run_lock
 from cgx.rl.methods import with_logger
 from cgx.sim.tasks import make_env
+from cgx.sim.tasks.env_outcomes import declared_outcomes, outcome_names
 from cgx.store import Store, now
 
 SUCCESS_WINDOW = 100  # episodes; the training success rate is over the last this many finished episodes
@@ -161,9 +161,10 @@ class _Recorder:
         self.group_sum = torch.zeros(len(GROUPS), dtype=torch.float64)
         self.steps = 0
         self.episodes = 0
-        self.outcome_counts: dict[int, int] = {}
+        self.outcome_counts: dict[str, int] = {}
         self.last_saved = -1
         self.group_names = tuple(getattr(runner.env, "group_names", GROUPS))
+        self.outcomes = declared_outcomes(runner.env, spec.task)
 
         self._orig_step = runner.logger.process_env_step
         self._orig_log = runner.logger.log
@@ -184,7 +185,7 @@ class _Recorder:
             self.successes.extend(eps["success"].float().cpu().tolist())
             self.episodes += int(len(eps["success"]))
             if "outcome" in eps:
-                for o in eps["outcome"].long().cpu().tolist():
+                for o in outcome_names(eps["outcome"].long().cpu().tolist(), self.outcomes, self.spec.task):
                     self.outcome_counts[o] = self.outcome_counts.get(o, 0) + 1
 
     # --- per update
@@ -223,7 +224,7 @@ class _Recorder:
             m["success_rate"] = sum(self.successes) / len(self.successes)
         if self.episodes:
             for o, n in self.outcome_counts.items():
-                m[f"outcome/{OUTCOMES[o]}"] = n / self.episodes
+                m[f"outcome/{o}"] = n / self.episodes
         if self.steps:
             for i, g in enumerate(self.group_names[: len(self.group_sum)]):
                 m[f"reward/{g}"] = float(self.group_sum[i] / self.steps)

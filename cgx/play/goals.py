@@ -11,12 +11,12 @@ import numpy as np
 import pandas as pd
 import torch
 
-from cgx.contracts import OUTCOMES
 from cgx.errors import CgxError
 from cgx.experiments.rollout import close_env, load_env_and_policy, open_run, run_policy
 from cgx.report import figures
 from cgx.report.names import PROPOSED, label, task_name
 from cgx.report.reports import Report
+from cgx.sim.tasks.env_outcomes import declared_outcomes, outcome_names
 from cgx.store import Selection, Store
 
 GOALS_TASKS = ("chair_transport", "box_push")
@@ -55,6 +55,7 @@ def goal_rollout(env, policy, goals, robot_pose, object_yaw: float = 0.0) -> tup
                          mass=torch.full((n,), 3.0, dtype=torch.float64))
     alive = torch.ones(n, dtype=torch.bool)
     outcome = ["running"] * n
+    names = declared_outcomes(env)
     rows = []
     dt = float(getattr(env, "dt", 0.02))
     limit = int(env.max_episode_length) + 5
@@ -68,7 +69,7 @@ def goal_rollout(env, policy, goals, robot_pose, object_yaw: float = 0.0) -> tup
         eps = extras.get("episodes") or {}
         for j, i in enumerate(torch.as_tensor(eps.get("env_ids", [])).long().tolist()):
             if alive[i]:
-                outcome[i] = OUTCOMES[int(eps["outcome"][j])]
+                outcome[i] = outcome_names([eps["outcome"][j]], names)[0]
         alive.logical_and_(~torch.as_tensor(dones).bool())
         record(step)  # only envs still in their first episode (the ended ones hold a reset state)
         return not bool(alive.any()) or step >= limit
@@ -92,10 +93,10 @@ def build_goals(store: Store, sel: Selection, *, n_goals: int = 8, radius: float
     try:
         angles = np.arange(n_goals) * 2 * np.pi / n_goals
         goals = np.stack([radius * np.cos(angles), radius * np.sin(angles)], axis=1)
-        clearance = float(env.obj_radius.max()) + float(env.spec.robot_clearance) + 0.1
+        clearance = float(env.obj_radius.max()) + float(env.spec.events["reset_robot"].params["clearance"]) + 0.1
         robot_pose = (-clearance, 0.0, 0.0)  # behind the object (-x), facing it (+x)
         paths, outcomes = goal_rollout(env, policy, goals, robot_pose)
-        success_radius = float(env.spec.success_radius)
+        success_radius = float(env.success_radius)
     finally:
         close_env(env)
     paths["goal_x"] = goals[paths["goal"], 0]

@@ -12,9 +12,9 @@ from typing import Any, Callable
 
 import torch
 
-from cgx.contracts import OUTCOMES
 from cgx.experiments.rollout import max_episode_steps, run_policy
 from cgx.sim.render import SceneRenderer, write_video
+from cgx.sim.tasks.env_outcomes import declared_outcomes, outcome_names
 
 
 def rollout(env: Any, policy: Any, episodes: int, deterministic: bool = True,
@@ -27,6 +27,7 @@ def rollout(env: Any, policy: Any, episodes: int, deterministic: bool = True,
     max_len = max_episode_steps(env)
     max_steps = max_steps or (episodes + 1) * max_len + 10
     done_eps: list[dict] = []
+    outcomes = declared_outcomes(env)
 
     def until(steps: int, obs: Any, dones: Any, extras: dict) -> bool:
         eps = extras.get("episodes") or {}
@@ -36,7 +37,7 @@ def rollout(env: Any, policy: Any, episodes: int, deterministic: bool = True,
             j = int((torch.as_tensor(ids) == 0).nonzero()[0, 0])
             rec = {k: torch.as_tensor(v)[j].item() for k, v in eps.items() if k != "env_ids"}
             if "outcome" in rec:
-                rec["outcome"] = OUTCOMES[int(rec["outcome"])]
+                rec["outcome"] = outcome_names([rec["outcome"]], outcomes)[0]
             rec["steps"] = steps - sum(e["steps"] for e in done_eps)
             done_eps.append(rec)
         if len(done_eps) >= episodes:

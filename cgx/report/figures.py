@@ -20,7 +20,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, FancyArrow, Rectangle
 from matplotlib.ticker import PercentFormatter
 
-from cgx.report.names import METHOD_COLOURS, OUTCOME_COLOURS, method_colour, outcome_name, task_name
+from cgx.report.names import METHOD_COLOURS, OUTCOME_COLOURS, method_colour, outcome_name, outcome_styles, task_name
 
 # A compact, print-oriented style: 8-9 pt text at the final size, light grid, no top/right spines.
 STYLE = {
@@ -96,8 +96,10 @@ def fig5(rates: pd.DataFrame, outcomes: Sequence[str], subtitles: dict[str, str]
     outcome mix at a glance.
 
     ``rates``: long frame with task, label, outcome, mean, std (one row per bar), rows already in
-    display order. ``subtitles``: task -> "profile … · N seeds · M episodes/seed".
+    display order. ``subtitles``: task -> "profile … · N seeds · M episodes/seed". A task's own
+    outcomes are hatched in the hues cgx's leave free (:func:`cgx.report.names.outcome_styles`).
     """
+    styles = outcome_styles(outcomes)
     tasks = list(dict.fromkeys(rates["task"]))
     n_labels = [rates[rates["task"] == t]["label"].nunique() for t in tasks]
     per_group = 0.45 if stacked else 0.09 * len(outcomes) + 0.1
@@ -125,12 +127,11 @@ def fig5(rates: pd.DataFrame, outcomes: Sequence[str], subtitles: dict[str, str]
             row = d[d["outcome"] == outcome].set_index("label").reindex(labels)
             if stacked:
                 v = row["mean"].fillna(0.0).to_numpy()
-                ax.bar(x, v, 0.7, bottom=bottom, color=OUTCOME_COLOURS.get(outcome, "#999999"),
-                       label=outcome_name(outcome), linewidth=0)
+                ax.bar(x, v, 0.7, bottom=bottom, label=outcome_name(outcome), linewidth=0, **styles[outcome])
                 bottom += v
                 continue
             off = (j - (len(outcomes) - 1) / 2) * bar_w
-            ax.bar(x + off, row["mean"], bar_w * 0.9, color=OUTCOME_COLOURS.get(outcome, "#999999"),
+            ax.bar(x + off, row["mean"], bar_w * 0.9, **styles[outcome],
                    label=outcome_name(outcome), yerr=[_std(s) for s in row["std"]],
                    error_kw={"elinewidth": 0.6, "capsize": 1.2, "capthick": 0.6, "ecolor": "#333333"})
         ax.set_xticks(x, labels, rotation=30 if rotate else 0, ha="right" if rotate else "center",
@@ -276,13 +277,13 @@ def course(data: pd.DataFrame, title: str, subtitle: str, window: tuple[int, int
         wide = ev.pivot(index="update", columns="series", values="value").fillna(0.0).sort_index()
         names = [o for o in OUTCOME_COLOURS if f"eval/{o}" in wide.columns]
         names += [c[5:] for c in wide.columns if c[5:] not in names]
+        styles = outcome_styles(names)
         x = wide.index.to_numpy()
         bottom = np.zeros(len(x))
         width = 0.6 * (float(np.min(np.diff(x))) if len(x) > 1 else max(total_updates, 1) / 15)
         for o in names:
             v = wide[f"eval/{o}"].to_numpy()
-            ax.bar(x, v, width, bottom=bottom, color=OUTCOME_COLOURS.get(o, "#999999"), label=outcome_name(o),
-                   linewidth=0)
+            ax.bar(x, v, width, bottom=bottom, label=outcome_name(o), linewidth=0, **styles[o])
             bottom += v
         ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
     else:

@@ -7,7 +7,7 @@ One place so that fig5, the table and the statistics all show methods in the pap
 from __future__ import annotations
 
 from contextlib import contextmanager
-from typing import Iterator, Mapping
+from typing import Iterator, Mapping, Sequence
 
 from cgx.contracts import OUTCOMES
 
@@ -52,6 +52,11 @@ METHOD_COLOURS = {
     "mc+ws-noexp": "#AA4499",
 }
 _EXTRA_COLOURS = ("#117733", "#882255", "#999933", "#44AA99", "#661100", "#6699CC")  # methods of your own
+# The outcomes of a task of your own: the Okabe-Ito hues cgx's outcomes leave free, each hatched, so
+# that none reads as one of cgx's five and two of them stay apart beyond three hues (the hatch
+# changes every three outcomes). The hatch is drawn in the bar's edge colour, dark grey.
+_OWN_OUTCOME_COLOURS = ("#56B4E9", "#F0E442", "#999999")
+_OWN_OUTCOME_HATCHES = ("///", "...", "xxx", "\\\\\\", "+++", "ooo")
 
 # Failure modes in the order fig5 and the table show them (the store's outcome precedence).
 FAILURES = tuple(o for o in OUTCOMES if o != "success")
@@ -64,11 +69,27 @@ def method_name(method: str) -> str:
 
 
 def task_name(task: str) -> str:
-    return TASK_NAMES.get(task, task)
+    return TASK_NAMES.get(task, task.replace("_", " ").capitalize())  # a task of your own: "Cylinder push"
 
 
 def outcome_name(outcome: str) -> str:
     return OUTCOME_NAMES.get(outcome, outcome.replace("_", " ").capitalize())
+
+
+def outcome_styles(outcomes: Sequence[str]) -> dict[str, dict]:
+    """The matplotlib bar keywords of each outcome of a figure: cgx's outcomes their colour; a
+    task's own, by its place among the own ones in ``outcomes``, a free hue and a hatch."""
+    styles: dict[str, dict] = {}
+    own = [o for o in outcomes if o not in OUTCOME_COLOURS]
+    for o in outcomes:
+        if o in OUTCOME_COLOURS:
+            styles[o] = {"color": OUTCOME_COLOURS[o]}
+            continue
+        k = own.index(o)
+        styles[o] = {"color": _OWN_OUTCOME_COLOURS[k % len(_OWN_OUTCOME_COLOURS)],
+                     "hatch": _OWN_OUTCOME_HATCHES[(k // len(_OWN_OUTCOME_COLOURS)) % len(_OWN_OUTCOME_HATCHES)],
+                     "edgecolor": "#333333"}
+    return styles
 
 
 # variant -> its short label while a named report selection is drawn (see short_labels)

@@ -82,8 +82,28 @@ def _ordered(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def _extra_outcomes(per_seed: pd.DataFrame) -> list[str]:
-    """Outcome columns of :func:`stats.seed_rates` beyond OUTCOMES (written by a newer cgx)."""
+    """Outcome columns of :func:`stats.seed_rates` beyond OUTCOMES (a task's own, or a newer cgx's)."""
     return [c for c in per_seed.columns if c not in OUTCOMES and c not in GROUP + ["seed", "episodes", "completion_time"]]
+
+
+def _rates(store: Store, ep: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
+    """(per-seed outcome rates, the outcomes the selected runs' tasks declare): a rate column for
+    every declared outcome, those that never occurred included."""
+    declared = store.declared_outcomes(ep["run_id"].unique())
+    per_seed = stats.seed_rates(ep, list(OUTCOMES) + [o for o in declared if o not in OUTCOMES])
+    return per_seed, declared
+
+
+def _shown_outcomes(per_seed: pd.DataFrame, declared: list[str], every: bool = False) -> list[str]:
+    """The outcomes a report shows, in its order: cgx's among the declared ones (FIG5_OUTCOMES,
+    then collision where it occurred, or always with ``every``), the tasks' own in the order they
+    declare them (occurred or not, as cgx's), then any other outcome the episodes hold where it
+    occurred (or always with ``every``)."""
+    shown = [o for o in FIG5_OUTCOMES if o in declared]
+    if "collision" in declared and (every or per_seed["collision"].sum() > 0):
+        shown.append("collision")
+    shown += [o for o in declared if o not in OUTCOMES]
+    return shown + [c for c in _extra_outcomes(per_seed) if c not in shown and (every or per_seed[c].sum() > 0)]
 
 
 def _subtitles(ep: pd.DataFrame, sel: Selection) -> dict[str, str]:
@@ -104,12 +124,8 @@ def build_fig5(store: Store, sel: Selection, stacked: bool = False) -> Report:
         if tasks:
             sel = Selection(**{**sel.__dict__, "tasks": tuple(tasks)})
     ep = store.episodes(sel)
-    per_seed = stats.seed_rates(ep)
-    extra = _extra_outcomes(per_seed)
-    outcomes = list(FIG5_OUTCOMES)
-    if per_seed["collision"].sum() > 0:
-        outcomes.append("collision")
-    outcomes += [c for c in extra if per_seed[c].sum() > 0]
+    per_seed, declared = _rates(store, ep)
+    outcomes = _shown_outcomes(per_seed, declared)
     agg = stats.over_seeds(per_seed, outcomes + ["episodes"])
     rows = []
     for _, r in agg.iterrows():
@@ -132,10 +148,8 @@ def build_fig5(store: Store, sel: Selection, stacked: bool = False) -> Report:
 
 def build_table(store: Store, sel: Selection) -> Report:
     ep = store.episodes(sel)
-    per_seed = stats.seed_rates(ep)
-    failures = [f for f in FIG5_OUTCOMES[1:]] + (["collision"] if per_seed["collision"].sum() > 0 else [])
-    extra = _extra_outcomes(per_seed)
-    failures += [c for c in extra if per_seed[c].sum() > 0]
+    per_seed, declared = _rates(store, ep)
+    failures = [o for o in _shown_outcomes(per_seed, declared) if o != "success"]
     cols = ["success"] + failures + ["completion_time", "episodes"]
     agg = _ordered(stats.over_seeds(per_seed, cols))
     keep = ["task", "method", "variant", "label", "n_seeds"]
@@ -176,9 +190,10 @@ def build_runs(store: Store, sel: Selection) -> Report:
     chosen rule are listed (``cgx status`` shows the pending, running and failed ones).
     """
     ep = store.episodes(sel)
-    per_seed = stats.seed_rates(ep)
-    outcomes = list(FIG5_OUTCOMES) + ["collision"]  # the table's order; every rate, zeros included
-    outcomes += _extra_outcomes(per_seed)
+    per_seed, declared = _rates(store, ep)
+    outcomes = _shown_outcomes(per_seed, declared, every=True)  # the table's order; every rate, zeros included
+    if "success" not in outcomes:  # the column a results README quotes, whatever the task declares
+        outcomes.insert(0, "success")
     keys = GROUP + ["seed"]
     # the runs are those of ``ep`` (one read of the selection: a store being written to cannot
     # swap a seed's run between two reads)

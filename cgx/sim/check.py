@@ -11,6 +11,10 @@ env's own pre-step states and controls of the block, one call a control step, so
 does exactly the work the env's physics did (it measured 4-8 % faster than ``raw``: a held
 command lets the arm settle on fewer contacts than random actions do). ``ratio_replay`` is
 therefore the stricter overhead measure.
+
+An env without MuJoCo physics (``toy_push``, a torch-only task of your own) gets the rollout, its
+outcome counts (in the names it declares) and its own throughput; the raw baselines and their
+ratios are None.
 """
 
 from __future__ import annotations
@@ -20,17 +24,20 @@ from typing import Any
 
 import torch
 
-from cgx.contracts import OUTCOMES
+from cgx.sim.tasks.env_outcomes import declared_outcomes, outcome_names
 
 
-def random_rollout(env: Any, steps: int, seed: int = 0, block: int = 10, progress: Any = None) -> dict:
+def random_rollout(env: Any, steps: int, seed: int = 0, block: int = 10, progress: Any = None,
+                   task: str | None = None) -> dict:
     """Step ``env`` with uniform random actions in [-1, 1]; returns dims, reward-group means,
     outcome counts and throughput (``env_steps_per_s``, ``raw_steps_per_s``, ``ratio``)."""
     g = torch.Generator().manual_seed(seed)
     n = env.num_envs
     obs = env.get_observations()
-    group_sum = torch.zeros(3, dtype=torch.float64)
-    counts = {o: 0 for o in OUTCOMES}
+    group_sum = torch.zeros(len(env.group_names), dtype=torch.float64)
+    outcomes = declared_outcomes(env, task)
+    counts = {o: 0 for o in outcomes}
+    physics = hasattr(env, "raw_rollout_seconds")  # a MuJoCo env: the bare-physics baselines apply
     env_time = raw_time = replay_time = 0.0
     done_steps = 0
     while done_steps < steps:
@@ -38,38 +45,40 @@ def random_rollout(env: Any, steps: int, seed: int = 0, block: int = 10, progres
         acts = [torch.rand(n, env.num_actions, generator=g) * 2 - 1 for _ in range(k)]
         inputs = []  # (state before, controls of) each step, recorded outside the timed step
         for a in acts:
-            state0 = env.state.copy()
+            state0 = env.state.copy() if physics else None
             t = time.perf_counter()
             _, _, _, ex = env.step(a)
             env_time += time.perf_counter() - t
-            inputs.append((state0, env.ctrl.copy()))
-            group_sum += ex["reward_groups"].double().mean(0)
-            for o in ex["episodes"]["outcome"].tolist():
-                counts[OUTCOMES[o]] += 1
-        raw_time += env.raw_rollout_seconds(k)
-        replay_time += env.raw_replay_seconds(inputs)
+            if physics:
+                inputs.append((state0, env.ctrl.copy()))
+            group_sum += ex["reward_groups"].double().mean(0).cpu()
+            for o in outcome_names(ex["episodes"]["outcome"].tolist(), outcomes, task):
+                counts[o] += 1
+        if physics:
+            raw_time += env.raw_rollout_seconds(k)
+            replay_time += env.raw_replay_seconds(inputs)
         done_steps += k
         if progress is not None:
             progress(k)
     env_sps = steps * n / env_time
-    raw_sps = steps * n / raw_time
-    replay_sps = steps * n / replay_time
+    raw_sps = steps * n / raw_time if physics else None
+    replay_sps = steps * n / replay_time if physics else None
     return {
-        "task": env.cfg.get("task"),
+        "task": task or getattr(env, "cfg", {}).get("task"),
         "num_envs": n,
         "steps": steps,
         "sim_threads": getattr(env, "nthread", 1),
         "num_actions": env.num_actions,
         "obs_dims": {k: int(v.shape[1]) for k, v in obs.items()},
-        "objects": len(env.objects),
-        "structure_groups": len(env.physics.groups),
+        "objects": len(env.objects) if hasattr(env, "objects") else None,
+        "structure_groups": len(env.physics.groups) if physics else None,
         "max_episode_length": int(env.max_episode_length),
         "reward_group_means": dict(zip(env.group_names, (group_sum / steps).tolist())),
         "outcomes": counts,
-        "physics_resets": int(env.physics_resets_total),
+        "physics_resets": int(env.physics_resets_total) if physics else None,
         "env_steps_per_s": env_sps,
         "raw_steps_per_s": raw_sps,
-        "ratio": env_sps / raw_sps,
+        "ratio": env_sps / raw_sps if physics else None,
         "raw_replay_steps_per_s": replay_sps,
-        "ratio_replay": env_sps / replay_sps,
+        "ratio_replay": env_sps / replay_sps if physics else None,
     }

@@ -22,7 +22,8 @@ def _build(ctx, task, num_envs, seed, threads):
 
 @env_app.command("check")
 @user_errors
-def check(ctx: typer.Context, task: str = typer.Argument(..., help="box_push, chair_transport or dishwasher_open."),
+def check(ctx: typer.Context, task: str = typer.Argument(..., help="box_push, chair_transport, dishwasher_open, "
+                                                       "toy_push or a task of your own (tasks.NAME.factory)."),
           num_envs: int = typer.Option(64, "--num-envs", "-n", min=1), steps: int = typer.Option(200, "--steps", "-k", min=1),
           seed: int = typer.Option(0, "--seed"),
           threads: Optional[int] = typer.Option(None, "--threads", min=1, help="MuJoCo threads (default: the profile's sim_threads)."),
@@ -39,21 +40,26 @@ def check(ctx: typer.Context, task: str = typer.Argument(..., help="box_push, ch
     env = _build(ctx, task, num_envs, seed, threads)
     try:
         if as_json:
-            res = random_rollout(env, steps, seed)
+            res = random_rollout(env, steps, seed, task=task)
         else:
             with Progress(console=console, transient=True) as prog:
                 bar = prog.add_task(f"{task}: {num_envs} envs x {steps} steps", total=steps)
-                res = random_rollout(env, steps, seed, progress=lambda k: prog.advance(bar, k))
+                res = random_rollout(env, steps, seed, progress=lambda k: prog.advance(bar, k), task=task)
     finally:
         env.close()
     if as_json:
         print_json(res)
         return
-    console.print(f"[bold]{task}[/]: {res['num_envs']} envs, {res['objects']} objects in {res['structure_groups']} "
-                  f"structure groups, actions {res['num_actions']}, obs {res['obs_dims']}, "
-                  f"episode {res['max_episode_length']} steps")
+    physics = res["raw_steps_per_s"] is not None  # a MuJoCo env (a torch-only one has no bare-physics baseline)
+    objects = f"{res['objects']} objects in {res['structure_groups']} structure groups, " if physics else ""
+    console.print(f"[bold]{task}[/]: {res['num_envs']} envs, {objects}actions {res['num_actions']}, "
+                  f"obs {res['obs_dims']}, episode {res['max_episode_length']} steps")
     console.print("reward group means per step: " + ", ".join(f"{k} {v:+.4f}" for k, v in res["reward_group_means"].items()))
-    console.print("outcomes: " + ", ".join(f"{k} {v}" for k, v in res["outcomes"].items()) + f"; physics resets {res['physics_resets']}")
+    resets = f"; physics resets {res['physics_resets']}" if physics else ""
+    console.print("outcomes: " + ", ".join(f"{k} {v}" for k, v in res["outcomes"].items()) + resets)
+    if not physics:
+        console.print(f"throughput: {res['env_steps_per_s']:.0f} env steps/s (no MuJoCo physics to compare with)")
+        return
     console.print(f"throughput: {res['env_steps_per_s']:.0f} env steps/s, raw mujoco.rollout {res['raw_steps_per_s']:.0f}/s, "
                   f"ratio {res['ratio']:.3f}; replaying the env's own states and controls "
                   f"{res['raw_replay_steps_per_s']:.0f}/s, ratio {res['ratio_replay']:.3f} ({res['sim_threads']} MuJoCo thread(s))")

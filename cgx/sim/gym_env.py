@@ -27,8 +27,8 @@ import torch
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from cgx.contracts import OUTCOMES
 from cgx.sim.tasks import make_env
+from cgx.sim.tasks.env_outcomes import declared_outcomes, outcome_names
 
 
 def make_vector_env(task: str, config, num_envs: int, seed: int = 0, **kwargs: Any) -> "CgxVectorEnv":
@@ -46,6 +46,7 @@ class CgxVectorEnv(VectorEnv):
         self.env = env
         self.obs_group = obs_group
         self.num_envs = int(env.num_envs)
+        self.outcomes = declared_outcomes(env)  # the names infos["episode_outcome"] holds
         if group_weights is not None:
             env.set_group_weights(torch.tensor(group_weights, dtype=torch.float32))
         env.keep_final_obs = True
@@ -74,7 +75,7 @@ class CgxVectorEnv(VectorEnv):
         ep = extras["episodes"]
         outcome = np.full(self.num_envs, "", dtype=object)
         ids = ep["env_ids"].numpy()
-        outcome[ids] = [OUTCOMES[o] for o in ep["outcome"].tolist()]
+        outcome[ids] = outcome_names(ep["outcome"].tolist(), self.outcomes)
         infos["episode_outcome"], infos["_episode_outcome"] = outcome, outcome != ""
         final = extras.get("final_obs")
         if final is not None:

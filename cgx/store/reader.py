@@ -21,8 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from cgx.contracts import METHODS, TASKS
+from cgx.contracts import METHODS, OUTCOMES, TASKS
 from cgx.errors import CgxError
+from cgx.store.schema import declared
 
 RUN_COLUMNS = ["run_id", "task", "method", "variant", "seed", "profile", "status", "updates",
                "total_updates", "samples", "config_hash"]
@@ -114,6 +115,18 @@ class Reader:
         # One run per seed: the newest.
         df = df.sort_values("run_id").drop_duplicates(GROUP + ["profile", "seed"], keep="last")
         return df[RUN_COLUMNS].reset_index(drop=True)
+
+    def declared_outcomes(self, run_ids) -> list[str]:
+        """Every outcome the runs' tasks declare (``runs.outcomes``: cgx's OUTCOMES where NULL or in a
+        store made before the column), each once, in the order of the runs and their sets."""
+        ids = tuple(int(i) for i in run_ids)
+        if not ids:
+            return []
+        if "outcomes" not in set(self._query("PRAGMA table_info(runs)")["name"]):
+            return list(OUTCOMES)
+        df = self._query(f"SELECT id, outcomes FROM runs WHERE id IN ({','.join('?' * len(ids))}) ORDER BY id", ids)
+        return list(dict.fromkeys(o for rid, text in zip(df["id"], df["outcomes"])
+                                  for o in declared(text, f"{self.path}: runs.outcomes of run {rid}")))
 
     # -- episodes --------------------------------------------------------------------------
 

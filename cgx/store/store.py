@@ -29,9 +29,11 @@ from typing import Any, Iterable, Iterator
 import pandas as pd
 import sqlite_utils
 
+from cgx.contracts.outcome_sets import outcome_set
 from cgx.errors import CgxError
+from cgx.store.migrate import migrate
 from cgx.store.reader import Reader, latest_checkpoint_rows
-from cgx.store.schema import EPISODE_COLUMNS, RUN_KEYS, SCHEMA, now
+from cgx.store.schema import EPISODE_COLUMNS, RUN_KEYS, SCHEMA, declared, now, outcomes_json
 from cgx.store.schema import real as _real
 from cgx.store.transfer import Transfer
 
@@ -60,8 +62,7 @@ class Store(Reader, Transfer):
         with self.write():
             for stmt in SCHEMA:
                 self.db.execute(stmt)
-            if "versions" not in {c[1] for c in self.db.execute("PRAGMA table_info(runs)").fetchall()}:
-                self.db.execute("ALTER TABLE runs ADD COLUMN versions TEXT")
+            migrate(self.db)  # a store of an earlier cgx: its added columns, episodes without the CHECK
         self.tables = {"runs", "metrics", "episodes"}
 
     def _open_readonly(self) -> None:
@@ -205,11 +206,16 @@ class Store(Reader, Transfer):
         with self.write():
             self.db.execute('DELETE FROM metrics WHERE run_id = ? AND "update" > ?', [run_id, after_update])
 
-    def write_episodes(self, run_id: int, checkpoint: int, deterministic: bool, episodes: Iterable[dict]) -> int:
+    def write_episodes(self, run_id: int, checkpoint: int, deterministic: bool, episodes: Iterable[dict],
+                       outcomes: Iterable[str] | None = None) -> int:
         """Replace the evaluation of (run, checkpoint, deterministic) with ``episodes`` (atomically).
 
         Each episode dict holds ``episode`` (index), the columns in EPISODE_COLUMNS (``outcome`` as a
-        name in cgx.contracts.OUTCOMES) and any task extras, which go to ``extras_json``.
+        name in the run's outcome set) and any task extras, which go to ``extras_json``.
+        ``outcomes``: the set the evaluated env declares, kept as the run's (``runs.outcomes``);
+        None keeps the run's (cgx.contracts.OUTCOMES for a run that never declared one). An
+        outcome outside the set is a CgxError naming the run, its task and the outcome, and
+        nothing is written.
         """
         rows = []
         for ep in episodes:
@@ -223,11 +229,44 @@ class Store(Reader, Transfer):
                                              for k, v in sorted(ep.items())})
             rows.append(row)
         with self.write():
+            allowed = self._declare_outcomes(run_id, checkpoint, deterministic, outcomes)
+            stray = next((r["outcome"] for r in rows if r["outcome"] not in allowed), None)
+            if stray is not None:
+                raise CgxError(f"{self._run_name(run_id)}: outcome {stray!r} is not one its task declares "
+                               f"({', '.join(allowed)}); no episode of this evaluation was written")
             self.db.execute("DELETE FROM episodes WHERE run_id = ? AND checkpoint = ? AND deterministic = ?",
                             [run_id, int(checkpoint), int(bool(deterministic))])
             if rows:
                 self.db["episodes"].insert_all(rows)
         return len(rows)
+
+    def _run_name(self, run_id: int) -> str:
+        row = self.db.execute("SELECT task FROM runs WHERE id = ?", [run_id]).fetchone()
+        return f"run {run_id} ({row[0]})" if row else f"run {run_id}"
+
+    def run_outcomes(self, run_id: int) -> tuple[str, ...]:
+        """The outcome set of a run: what its task declared at its evaluation (``runs.outcomes``)."""
+        row = self.db.execute("SELECT outcomes FROM runs WHERE id = ?", [run_id]).fetchone()
+        return declared(row[0] if row else None, f"{self._run_name(run_id)}: runs.outcomes")
+
+    def _declare_outcomes(self, run_id: int, checkpoint: int, deterministic: bool,
+                          outcomes: Iterable[str] | None) -> tuple[str, ...]:
+        """The set ``write_episodes`` checks against; a given one becomes the run's, if the run's
+        other evaluations (other checkpoints, the other rule) end in outcomes it declares too."""
+        current = self.run_outcomes(run_id)
+        if outcomes is None:
+            return current
+        new = outcome_set(tuple(outcomes), f"{self._run_name(run_id)}: the declared outcomes")
+        if new != current:
+            kept = self.db.execute(
+                "SELECT DISTINCT outcome FROM episodes WHERE run_id = ? AND NOT (checkpoint = ? AND deterministic = ?)",
+                [run_id, int(checkpoint), int(bool(deterministic))]).fetchall()
+            gone = [o for (o,) in kept if o not in new]
+            if gone:
+                raise CgxError(f"{self._run_name(run_id)}: its stored episodes end in {gone[0]!r}, which its task no "
+                               f"longer declares ({', '.join(new)}); re-run it with --force")
+            self.db.execute("UPDATE runs SET outcomes = ? WHERE id = ?", [outcomes_json(new), run_id])
+        return new
 
     def finish_run(self, run_id: int) -> None:
         with self.write():

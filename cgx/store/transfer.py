@@ -13,7 +13,7 @@ from typing import Any
 import pandas as pd
 
 from cgx.errors import CgxError
-from cgx.store.schema import EXPORT_TABLES
+from cgx.store.schema import EXPORT_OPTIONAL, EXPORT_TABLES, declared
 
 
 class Transfer:
@@ -27,7 +27,8 @@ class Transfer:
         A table named in ``gzip`` is written as ``<table>.csv.gz`` instead (about 6x smaller for
         metrics, the table that outgrows a commit), with the gzip header's time set to 0 so the same
         rows give the same bytes; the other form of a written table is removed, so the folder never
-        holds both."""
+        holds both. A column of EXPORT_OPTIONAL that is NULL in every row is left out (``runs.outcomes``
+        of cgx's own tasks), so a store without a task of your own exports what it did before."""
         tables = list(tables or self.EXPORT_TABLES)
         gzip = list(gzip or [])
         for flag, names in (("--table", tables), ("--gzip", gzip)):
@@ -42,6 +43,7 @@ class Transfer:
             df = pd.read_sql_query(f"SELECT * FROM {table} ORDER BY {order}", self.db.conn)
             if table == "metrics" and metrics_filter is not None:
                 df = metrics_filter(df)
+            df = df.drop(columns=[c for c in EXPORT_OPTIONAL.get(table, ()) if c in df.columns and df[c].isna().all()])
             packed = table in gzip
             path = out / (f"{table}.csv.gz" if packed else f"{table}.csv")
             tmp = path.with_name(path.name + ".tmp")
@@ -70,7 +72,8 @@ class Transfer:
         config hashes are in the rows). ``runs.csv`` is required, ``metrics.csv`` and ``episodes.csv``
         are read when present; any of them may be gzipped (``<table>.csv.gz``). All or nothing: a run
         whose id or (config_hash, seed) is already in the store, or a row naming a run that is in
-        neither, stops the import before anything is written.
+        neither, or an episode whose outcome is not in its run's outcome set (``runs.outcomes``), stops
+        the import before anything is written.
         """
         folder = Path(in_dir)
         if self.export_file(folder, "runs") is None:
@@ -119,10 +122,27 @@ class Transfer:
                 stray = next((r["run_id"] for r in tables.get(table, []) if r["run_id"] not in known), None)
                 if stray is not None:
                     raise CgxError(f"{files[table]}: run_id {stray} is in no {files['runs'].name} row")
+            self._check_imported_outcomes(runs, tables.get("episodes", []), files)
             for table, rows in tables.items():
                 if rows:
                     self.db[table].insert_all(rows, batch_size=2000)
         return {table: len(rows) for table, rows in tables.items()}
+
+    def _check_imported_outcomes(self, runs: list[dict], episodes: list[dict], files: dict[str, Path]) -> None:
+        """Each imported run's outcome set is a set of outcome names, and each imported episode ends
+        in its run's (the run imported with it, or one already in the store)."""
+        sets = {}
+        for line, r in enumerate(runs, start=2):
+            where = f"{files['runs']}, line {line}: outcomes of run {r['id']} ({r['task']})"
+            sets[int(r["id"])] = (declared(r.get("outcomes"), where), r["task"])
+        for line, e in enumerate(episodes, start=2):
+            rid = int(e["run_id"])
+            if rid not in sets:
+                sets[rid] = (self.run_outcomes(rid), self.get_run(rid)["task"])
+            allowed, task = sets[rid]
+            if e["outcome"] not in allowed:
+                raise CgxError(f"{files['episodes']}, line {line}: outcome {e['outcome']!r} of run {rid} ({task}) is "
+                               f"not one its task declares ({', '.join(allowed)})")
 
 
 def _cell(text: str, column: tuple) -> Any:

@@ -38,7 +38,7 @@ def test_schema_matches_the_contract_and_uses_wal(tmp_path):
             for _ in range(2):
                 c.execute("INSERT INTO runs (task, method, seed, profile, config_json, config_hash) "
                           "VALUES ('t', 'm', 0, 'p', '{}', 'h')")
-        with pytest.raises(sqlite3.IntegrityError):  # outcome must be one of the five
+        with pytest.raises(sqlite3.IntegrityError):  # outcome must be one of the run's (NULL runs.outcomes: the five)
             c.execute("INSERT INTO episodes (run_id, checkpoint, episode, outcome, success, deterministic) "
                       "VALUES (1, 1, 0, 'exploded', 0, 1)")
 
@@ -248,7 +248,7 @@ def test_an_older_store_gains_the_versions_column(tmp_path):
         c.execute("INSERT INTO runs (task, method, seed, profile, config_json, config_hash) "
                   "VALUES ('t', 'm', 0, 'p', '{}', 'h')")
     with Store(db) as s:
-        assert _columns(db, "runs")[-1] == "versions"
+        assert _columns(db, "runs")[-2:] == ["versions", "outcomes"]  # the columns added since, in a new store's order
         before = s.start_run(1, git_commit=None, git_dirty=None, versions={"mujoco": "4.0.0", "torch": "2.13.0"})
         assert before["versions"] is None and s.get_run(1)["versions"] == '{"mujoco": "4.0.0", "torch": "2.13.0"}'
         assert list(s.runs_df()["versions"]) == ['{"mujoco": "4.0.0", "torch": "2.13.0"}']

@@ -60,7 +60,7 @@ def test_contract_shapes_and_reward_groups(make):
     assert ex["reward_groups"].shape == (6, 3) and ex["time_outs"].dtype == torch.bool
     assert torch.allclose(rew, ex["reward_groups"][:, 0])
     # group sums are the weighted terms x dt
-    terms = torch.stack([t.func(env, **t.params) for t in env.spec.rewards], 1)
+    terms = torch.stack([t.func(env, **t.params) for t in env.reward_terms], 1)
     want = torch.zeros(6, 3, dtype=torch.float64).index_add_(1, env.term_groups, terms * env.term_weights * 0.02)
     assert torch.allclose(ex["reward_groups"].double(), want.float().double(), atol=1e-5)
     assert ex["reward_groups"][:, 2].le(0).all()  # regularisation: penalties only
@@ -264,7 +264,7 @@ def test_base_contact_penalise_goes_on_costs_regularisation_and_is_still_collisi
     cfg = copy.deepcopy(cfg)
     cfg.tasks["box_push"].base_contact, cfg.tasks["box_push"].base_contact_penalty = "penalise", 2.0
     env = make_env("box_push", cfg, 2, 0, assets_root=root, episode_length_s=3.0)
-    assert not env.spec.terminate_on_contact
+    assert not env.terminate_on_contact
     term = env.term_names.index("base_contact")
     tucked = [0.0, -1.2, 2.6, 0.0, 0.0, 0.0]
     env.reset_with(None, goals=torch.tensor([[2.0, 0.0]] * 2), robot_pose=torch.tensor([[-1.2, 0.0, 0.0]] * 2),
@@ -280,7 +280,7 @@ def test_base_contact_penalise_goes_on_costs_regularisation_and_is_still_collisi
         c = env.contact.clone()
         if c.any() and not dones.any():
             contact_steps += 1
-            terms = env._rewards.rows(env, env.spec.rewards)
+            terms = env._rewards.rows(env, env.reward_terms)
             assert np.allclose(terms[term], c.numpy().astype(float))
             assert torch.equal(ex["reward_groups"][c, 2] <= -2.0 + 1e-3, torch.ones(int(c.sum()), dtype=torch.bool))
     assert contact_steps > 5  # the base stayed against the box, and the episodes went on

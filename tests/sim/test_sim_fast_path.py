@@ -18,9 +18,9 @@ import pytest
 import torch
 
 from cgx.sim.mdp import events, outcomes, rewards, rewards_fused
-from cgx.sim.vec_env import RewardTerm
+from cgx.sim.tasks.spec import RewardTerm
 
-# every params dict the tasks use (task files) plus the tuning options (cgx.sim.tasks._common.apply_task_options)
+# every params dict the tasks use (task files) plus the shorthands' (cgx.sim.tasks.spec.SHORTHANDS)
 VARIANTS = [
     ("object_velocity_to_goal", rewards.object_velocity_to_goal, {"max_speed": 1.0}),
     ("object_velocity_to_goal", rewards.object_velocity_to_goal, {"max_speed": 1.0, "min_speed": 0.0}),
@@ -57,8 +57,8 @@ def test_fused_reward_kernels_equal_the_term_functions(make, task):
         want = torch.stack([t.func(env, **t.params) for t in terms], dim=1)
         assert torch.equal(got, want.to(torch.float64)), [t.name for t, ok in zip(terms, (got == want).all(0)) if not ok]
     # the env's own reward path (its spec's terms) agrees with the term functions too
-    own = rewards_fused.RewardEvaluator().rows(env, env.spec.rewards)
-    ref = torch.stack([t.func(env, **t.params) for t in env.spec.rewards]).numpy()
+    own = rewards_fused.RewardEvaluator().rows(env, env.reward_terms)
+    ref = torch.stack([t.func(env, **t.params) for t in env.reward_terms]).numpy()
     assert np.array_equal(own, ref)
 
 
@@ -161,32 +161,33 @@ def test_rows_kinematics_helpers_are_exact():
 def _reference_reset(env, n, gen):
     """What reset_with samples, drawn with the events functions one call at a time (the pre-batching
     reset path): goal xy, base x/y/yaw, arm q, contact index, friction, mass, base mass."""
-    sp = env.spec
+    ro, rr = env.spec.events["reset_object"].params, env.spec.events["reset_robot"].params
+    fr, ms = env.spec.events["randomize_friction"].params, env.spec.events["randomize_mass"].params
     out = {}
     if env.kind == "free":
         yaw = events.uniform(-math.pi, math.pi, n, gen)
         out["obj_quat_wz"] = torch.stack([torch.cos(yaw / 2), torch.sin(yaw / 2)], 1)
-        out["goal"] = gxy = events.goals_in_disk(torch.zeros(n, 2, dtype=torch.float64), sp.goal_radius, gen)
-        clearance = env.obj_radius[:n] + sp.robot_clearance
+        out["goal"] = gxy = events.goals_in_disk(torch.zeros(n, 2, dtype=torch.float64), ro["goal_radius"], gen)
+        clearance = env.obj_radius[:n] + rr["clearance"]
         bearing, centre = (-math.pi, math.pi), None
-        if sp.robot_behind_deg is not None:
-            half = math.radians(sp.robot_behind_deg)
+        if rr["behind_deg"] is not None:
+            half = math.radians(rr["behind_deg"])
             bearing, centre = (-half, half), torch.atan2(gxy[:, 1], gxy[:, 0]) + math.pi
-        bx, by, byaw = events.robot_near_object(n, clearance, gen, sp.robot_spread, sp.robot_yaw_noise, bearing, centre)
+        bx, by, byaw = events.robot_near_object(n, clearance, gen, rr["spread"], rr["yaw_noise"], bearing, centre)
     else:
         fa = torch.atan2(env.door_front[:n, 1], env.door_front[:n, 0])
         clearance = env.obj_radius[:n] + env.door_len[:n] + 0.45
-        bx, by, byaw = events.robot_near_object(n, clearance, gen, sp.robot_spread, sp.robot_yaw_noise, (0.0, 0.0))
+        bx, by, byaw = events.robot_near_object(n, clearance, gen, rr["spread"], rr["yaw_noise"], (0.0, 0.0))
         rot = torch.stack([torch.cos(fa), torch.sin(fa)], dim=1)
         bx, by = bx * rot[:, 0] - by * rot[:, 1], bx * rot[:, 1] + by * rot[:, 0]
         byaw = torch.atan2(torch.sin(byaw + fa), torch.cos(byaw + fa))
     out["base"] = torch.stack([bx, by, byaw], 1)
-    q = env.arm_q_default + sp.arm_noise * (2 * torch.rand(n, 6, generator=gen, dtype=torch.float64) - 1)
+    q = env.arm_q_default + rr["arm_noise"] * (2 * torch.rand(n, 6, generator=gen, dtype=torch.float64) - 1)
     out["arm"] = torch.maximum(torch.minimum(q, env.arm_range[:, 1]), env.arm_range[:, 0])
     out["contact"] = events.choose(env.npoints[:n], gen)
-    out["friction"] = events.uniform(*sp.friction_range, n, gen)
-    out["mass"] = events.uniform(*sp.mass_range, n, gen)
-    out["base_mass"] = env.base_mass0 + events.uniform(-sp.base_mass_delta, sp.base_mass_delta, n, gen)
+    out["friction"] = events.uniform(*fr["range"], n, gen)
+    out["mass"] = events.uniform(*ms["range"], n, gen)
+    out["base_mass"] = env.base_mass0 + events.uniform(-ms["base_mass_delta"], ms["base_mass_delta"], n, gen)
     return out
 
 
@@ -194,7 +195,7 @@ def _reference_reset(env, n, gen):
 def test_reset_samples_exactly_what_the_events_functions_draw(make, task, behind):
     env = make(task, num_envs=12, seed=4)
     if behind is not None:
-        env.spec.robot_behind_deg = behind  # robot_start: behind (the goal first, then the robot's bearing)
+        env.spec.events["reset_robot"].params["behind_deg"] = behind  # robot_start: behind (the goal first, then the robot's bearing)
     n = 10  # more than a SIMD vector: torch's vectorised and scalar paths round some functions differently
     gen = torch.Generator()
     gen.set_state(env.gen.get_state())

@@ -1,4 +1,4 @@
-"""The experiments.yaml task options (cgx.sim.tasks._common.apply_task_options) reach the env."""
+"""The experiments.yaml task shorthands (cgx.sim.tasks.spec.SHORTHANDS) reach the env."""
 
 from __future__ import annotations
 
@@ -49,16 +49,16 @@ def test_friction_relative_tracking_and_failure_penalty(sim_assets):
     c = _with(cfg, "box_push", friction=(0.3, 0.4), position_tracking="relative", failure_penalty=2.0)
     env = make_env("box_push", c, 32, 0, assets_root=root)
     assert float(env.obj_friction.min()) >= 0.3 and float(env.obj_friction.max()) <= 0.4
-    terms = {t.name: t for t in env.spec.rewards}
+    terms = {t.name: t for t in env.reward_terms}
     assert terms["object_position_tracking"].params["relative"] is True
     fail = terms["failure_termination"]
     assert fail.group == "task" and math.isclose(fail.weight * S.CONTROL_DT, -2.0)
     env.close()
     plain = make_env("box_push", _with(cfg, "box_push", position_tracking="absolute", failure_penalty=0.0), 4, 0,
                      assets_root=root)
-    names = [t.name for t in plain.spec.rewards]
+    names = [t.name for t in plain.reward_terms]
     assert "failure_termination" not in names
-    assert not plain.spec.rewards[names.index("object_position_tracking")].params.get("relative", False)
+    assert not plain.reward_terms[names.index("object_position_tracking")].params.get("relative", False)
     plain.close()
 
 
@@ -68,11 +68,11 @@ def test_contact_sharp_std_reaches_the_exploration_term_of_a_live_env(sim_assets
 
     cfg, root = sim_assets
     env = make_env("chair_transport", _with(cfg, "chair_transport", contact_sharp_std=0.1), 4, 0, assets_root=root)
-    term = next(t for t in env.spec.rewards if t.name == "ee_contact_tracking")
+    term = next(t for t in env.reward_terms if t.name == "ee_contact_tracking")
     assert term.params == {"std": 0.5, "sharp_std": 0.1}
     env.step(torch.zeros(4, 10))
     d = (env.ee_pos - env.target_pos).norm(dim=1)
-    row = env._rewards.rows(env, env.spec.rewards)[[t.name for t in env.spec.rewards].index("ee_contact_tracking")]
+    row = env._rewards.rows(env, env.reward_terms)[[t.name for t in env.reward_terms].index("ee_contact_tracking")]
     assert np.allclose(row, 0.5 * torch.exp(-d / 0.5).numpy() + 0.5 * torch.exp(-d / 0.1).numpy())
     env.close()
 
@@ -82,17 +82,17 @@ def test_object_speed_cap_clips_the_velocity_term_of_a_live_env(sim_assets):
 
     cfg, root = sim_assets
     env = make_env("chair_transport", _with(cfg, "chair_transport", object_speed_cap=0.3), 4, 0, assets_root=root)
-    term = next(t for t in env.spec.rewards if t.name == "object_velocity_to_goal")
+    term = next(t for t in env.reward_terms if t.name == "object_velocity_to_goal")
     assert term.params == {"max_speed": 0.3}
     env.step(torch.zeros(4, 10))
-    names = [t.name for t in env.spec.rewards]
+    names = [t.name for t in env.reward_terms]
     err = env.goal_err
     speed = (env.obj_vel * err).sum(1) / err.norm(dim=1).clamp_min(1e-6)
-    row = env._rewards.rows(env, env.spec.rewards)[names.index("object_velocity_to_goal")]
+    row = env._rewards.rows(env, env.reward_terms)[names.index("object_velocity_to_goal")]
     assert np.allclose(row, speed.clamp(-0.3, 0.3).numpy())
     env.close()
     plain = make_env("chair_transport", cfg, 4, 0, assets_root=root)
-    assert next(t for t in plain.spec.rewards if t.name == "object_velocity_to_goal").params == {"max_speed": 1.0}
+    assert next(t for t in plain.reward_terms if t.name == "object_velocity_to_goal").params == {"max_speed": 1.0}
     plain.close()
 
 

@@ -74,12 +74,12 @@ def test_relative_position_tracking_is_zero_until_the_object_moves():
 
 
 def test_failure_termination_flags_collision_and_terminating_tipover():
-    spec = SimpleNamespace(terminate_on_tipover=True, terminate_on_contact=True, max_tilt_deg=35.0)
-    env = SimpleNamespace(contact=torch.tensor([True, False, False]), obj_tilt=T(0.0, 40.0, 10.0), kind="free", spec=spec)
+    env = SimpleNamespace(contact=torch.tensor([True, False, False]), obj_tilt=T(0.0, 40.0, 10.0), kind="free",
+                          terminate_on_tipover=True, terminate_on_contact=True, max_tilt_deg=35.0)
     assert rewards.failure_termination(env).tolist() == [1.0, 1.0, 0.0]
-    spec.terminate_on_tipover = False  # a tilt that does not end the episode is no failure
+    env.terminate_on_tipover = False  # a tilt that does not end the episode is no failure
     assert rewards.failure_termination(env).tolist() == [1.0, 0.0, 0.0]
-    spec.terminate_on_contact = False  # base_contact: penalise, a contact is no failure either
+    env.terminate_on_contact = False  # the base_contact termination off: a contact is no failure either
     assert rewards.failure_termination(env).tolist() == [0.0, 0.0, 0.0]
     assert rewards.base_contact(env).tolist() == [1.0, 0.0, 0.0]
 

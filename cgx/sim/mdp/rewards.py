@@ -82,9 +82,9 @@ def failure_termination(env) -> torch.Tensor:
     penalties), so without a price on failing, a policy learns to ram the object to end episodes
     (measured: see reports/tuning.md).
     """
-    failed = env.contact.clone() if env.spec.terminate_on_contact else torch.zeros_like(env.contact)
-    if env.kind == "free" and env.spec.terminate_on_tipover:
-        failed |= env.obj_tilt > env.spec.max_tilt_deg
+    failed = env.contact.clone() if env.terminate_on_contact else torch.zeros_like(env.contact)
+    if env.kind == "free" and env.terminate_on_tipover:
+        failed |= env.obj_tilt > env.max_tilt_deg
     return failed.to(torch.float64)
 
 

@@ -131,9 +131,9 @@ def _action_limits(env, slot: Slot) -> None:
 
 
 def _failure_termination(env, slot: Slot) -> None:
-    failed = env._contact_np.copy() if env.spec.terminate_on_contact else np.zeros_like(env._contact_np)
-    if env.kind == "free" and env.spec.terminate_on_tipover:
-        failed |= env._rows["tilt"] > env.spec.max_tilt_deg
+    failed = env._contact_np.copy() if env.terminate_on_contact else np.zeros_like(env._contact_np)
+    if env.kind == "free" and env.terminate_on_tipover:
+        failed |= env._rows["tilt"] > env.max_tilt_deg
     slot.row[:] = failed
 
 

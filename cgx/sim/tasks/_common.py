@@ -8,9 +8,8 @@ from typing import Any, Callable
 
 from cgx.assets.library import load_set
 from cgx.errors import CgxError
-from cgx.sim import scene as S
-from cgx.sim.mdp import rewards as R
-from cgx.sim.vec_env import CgxVecEnv, ObjectVariant, RewardTerm
+from cgx.sim.tasks.spec import resolve
+from cgx.sim.vec_env import CgxVecEnv, ObjectVariant
 
 
 def load_objects(root: Path, sets: list[str], names: list[str] | None = None):
@@ -27,52 +26,6 @@ def load_objects(root: Path, sets: list[str], names: list[str] | None = None):
     if not out:
         raise CgxError(f"no objects in asset sets {sets} under {root}")
     return out
-
-
-def apply_task_options(spec, tcfg):
-    """The experiments.yaml task options on top of the task file's spec (``tcfg``: a TaskConfig).
-
-    ``friction`` replaces the object friction range; ``position_tracking: relative`` switches the
-    object position term to its relative form; ``failure_penalty`` > 0 adds the task-group term
-    ``failure_termination`` worth -penalty on the failing step (weight -penalty / dt, as every term
-    is scaled by dt); ``robot_start: behind`` starts the robot on the object's far side from the goal;
-    ``contact_sharp_std`` adds a sharp exploration kernel to the broad one; ``object_speed_cap``
-    replaces the velocity term's clip (1 m/s in the task files); ``substeps`` sets the physics steps
-    per control step (the time step is the control dt / substeps); ``base_contact: penalise`` lets
-    an episode go on after base-object contact and adds the regularisation-group term
-    ``base_contact`` worth -``base_contact_penalty`` (1.0 unset) on every contact step.
-    Why these are options and not the defaults: reports/tuning.md.
-    """
-    if tcfg is None:
-        return spec
-    if tcfg.friction is not None:
-        lo, hi = (float(x) for x in tcfg.friction)
-        spec.friction_range = (lo, hi)
-    if tcfg.position_tracking == "relative":
-        for t in spec.rewards:
-            if t.name == "object_position_tracking":
-                t.params = dict(t.params, relative=True)
-    if tcfg.robot_start == "behind":
-        spec.robot_behind_deg = float(tcfg.robot_start_deg)
-    if tcfg.contact_sharp_std is not None:
-        for t in spec.rewards:
-            if t.name == "ee_contact_tracking":
-                t.params = dict(t.params, sharp_std=float(tcfg.contact_sharp_std))
-    if tcfg.object_speed_cap is not None:
-        for t in spec.rewards:
-            if t.name == "object_velocity_to_goal":
-                t.params = dict(t.params, max_speed=float(tcfg.object_speed_cap))
-    if tcfg.substeps is not None:
-        spec.substeps = int(tcfg.substeps)
-    if tcfg.base_contact == "penalise":
-        spec.terminate_on_contact = False
-        penalty = 1.0 if tcfg.base_contact_penalty is None else float(tcfg.base_contact_penalty)
-        spec.rewards = [*spec.rewards, RewardTerm("base_contact", R.base_contact, -penalty / S.CONTROL_DT,
-                                                  "regularisation")]
-    if tcfg.failure_penalty:
-        spec.rewards = [*spec.rewards, RewardTerm("failure_termination", R.failure_termination,
-                                                  -float(tcfg.failure_penalty) / S.CONTROL_DT, "task")]
-    return spec
 
 
 @dataclass(frozen=True)
@@ -97,10 +50,11 @@ class EnvOptions:
 
 def build_env(task: str, spec_fn: Callable, config: Any, num_envs: int, seed: int, device: str = "cpu", *,
               default_sets: list[str], options: EnvOptions = EnvOptions()):
-    """Build a task's env: its spec (``spec_fn``) with the config's task options, over the objects
-    of its asset sets (``default_sets`` unless the config names others)."""
+    """Build a task's env: its spec (``spec_fn()``) with the config's changes to it
+    (:func:`cgx.sim.tasks.spec.resolve`), over the objects of its asset sets (``default_sets``
+    unless the config names others)."""
     tcfg = config.tasks.get(task) if config is not None else None
-    spec = apply_task_options(spec_fn(tcfg), tcfg)
+    spec = resolve(spec_fn(), tcfg, f"tasks.{task}")
     object_variants = options.object_variants
     if object_variants is None:
         sets = list(tcfg.sets) if tcfg is not None and tcfg.sets else default_sets

@@ -19,17 +19,23 @@ regularisation group
   - hook height, weight -5000: exp(max(0, 0.15 - z_ee)) - 1 (paper's formula).
   - action limits, weight -1.0: sum over the 10 dimensions of max(0, |a| - 1) of the policy's raw
     action (the env clips to [-1, 1]).
+
+Declared off (weight 0; cgx's, not the paper's; switched on by a weight, see cgx.sim.tasks.spec):
+  - base contact (regularisation): 1 on a step the base touches the object, for use with the
+    ``base_contact`` termination off.
+  - failure termination (task): 1 on the step an episode fails (a terminating collision or tipover).
 """
 
 from __future__ import annotations
 
 from cgx.sim.mdp import rewards as r
 from cgx.sim.tasks._common import EnvOptions, build_env
-from cgx.sim.vec_env import RewardTerm, TaskSpec
+from cgx.sim.tasks.spec import RewardTerm, TaskSpec
 
 
 def reward_terms() -> list[RewardTerm]:
-    """The paper's reward terms and weights, shared by all three tasks."""
+    """The paper's reward terms and weights, shared by all three tasks, and cgx's two terms that
+    are off unless a config gives them a weight."""
     return [
         RewardTerm("object_velocity_to_goal", r.object_velocity_to_goal, 10.0, "task", {"max_speed": 1.0}),
         RewardTerm("object_position_tracking", r.object_position_tracking, 15.0, "task", {"std": 1.0}),
@@ -38,14 +44,14 @@ def reward_terms() -> list[RewardTerm]:
         RewardTerm("arm_action_rate", r.action_rate, -0.5, "regularisation", {"dims": slice(4, 10)}),
         RewardTerm("hook_height", r.hook_height, -5000.0, "regularisation", {"min_height": 0.15}),
         RewardTerm("action_limits", r.action_limits, -1.0, "regularisation"),
+        RewardTerm("base_contact", r.base_contact, 0.0, "regularisation"),
+        RewardTerm("failure_termination", r.failure_termination, 0.0, "task"),
     ]
 
 
-def task_spec(cfg=None) -> TaskSpec:
-    spec = TaskSpec(name="box_push", rewards=reward_terms())
-    if cfg is not None:
-        spec.episode_length_s, spec.goal_radius = cfg.episode_length_s, cfg.goal_radius
-    return spec
+def task_spec() -> TaskSpec:
+    """Box pushing as declared (experiments.yaml's changes: cgx.sim.tasks.spec.resolve)."""
+    return TaskSpec(name="box_push", rewards=reward_terms())
 
 
 def make_env(config, num_envs: int, seed: int, device: str = "cpu", **options):

@@ -18,15 +18,21 @@ from __future__ import annotations
 
 from cgx.sim.tasks.box_push import reward_terms
 from cgx.sim.tasks._common import EnvOptions, build_env
-from cgx.sim.vec_env import TaskSpec
+from cgx.sim.tasks.spec import TaskSpec, default_events, default_terminations
 
 
-def task_spec(cfg=None) -> TaskSpec:
-    spec = TaskSpec(name="dishwasher_open", rewards=reward_terms(), episode_length_s=10.0, goal_radius=0.0,
-                    success_radius=0.15, terminate_on_tipover=False, random_object_yaw=False,
-                    mass_range=(2.0, 4.0), joint_limit_fraction=True, robot_spread=0.3, robot_yaw_noise=0.3)
-    if cfg is not None:
-        spec.episode_length_s = cfg.episode_length_s
+def task_spec() -> TaskSpec:
+    """Dishwasher opening as declared: the box's terms; no tipover (the casing is fixed), the robot
+    in front of the door facing it, closer and straighter than around a box (experiments.yaml's
+    changes: cgx.sim.tasks.spec.resolve)."""
+    spec = TaskSpec(name="dishwasher_open", rewards=reward_terms())
+    spec.terminations = default_terminations()
+    spec.terminations["object_tipped"].enabled = False
+    spec.events = default_events()
+    spec.events["reset_object"].params.update(random_yaw=False, goal_radius=0.0)
+    spec.events["reset_robot"].params.update(spread=0.3, yaw_noise=0.3)
+    spec.outcome_rules.update(success_radius=0.15, joint_limit_fraction=True)
+    spec.sim["episode_length_s"] = 10.0
     return spec
 
 

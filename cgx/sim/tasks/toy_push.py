@@ -36,7 +36,7 @@ from typing import Any
 import torch
 from tensordict import TensorDict
 
-from cgx.contracts import GROUP_NAMES, INITIAL_WEIGHTS
+from cgx.contracts import GROUP_NAMES, INITIAL_WEIGHTS, OUTCOMES
 from cgx.contracts import MISSED_CONTACT as OUTCOME_MISSED
 from cgx.contracts import SUCCESS as OUTCOME_SUCCESS
 from cgx.contracts import TIMEOUT as OUTCOME_TIMEOUT
@@ -72,6 +72,7 @@ class ToyPushEnv:
     """rsl_rl ``VecEnv`` (duck-typed) plus cgx's reward-group contract. See the module docstring."""
 
     group_names = GROUP_NAMES
+    outcomes = OUTCOMES  # extras["episodes"]["outcome"] indexes these (success, missed_contact, timeout occur)
 
     def __init__(self, num_envs: int, seed: int = 0, device: str = "cpu", params: ToyPushParams | None = None) -> None:
         if num_envs < 1:
