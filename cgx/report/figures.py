@@ -331,26 +331,40 @@ def course(data: pd.DataFrame, title: str, subtitle: str, window: tuple[int, int
 
 @styled
 def dishwasher(data: pd.DataFrame, subtitle: str):
-    """Bars: mean fraction of steps with an arm joint within 10 % of its limit, ± seed std,
-    annotated with the relative change against PPO."""
-    fig = new_figure(max(3.4, 0.6 * len(data) + 1.0), 2.4)
-    ax = fig.subplots()
-    x = np.arange(len(data))
+    """Three panels of bars per method, ± seed std: success, the door angle reached (the episode's
+    largest, deg) and the fraction of steps with an arm joint within 10 % of its limit, annotated
+    with its change against PPO."""
+    n = len(data)
+    fig = new_figure(max(6.6, 3 * (0.45 * n + 0.9)), 2.5)
+    axes = fig.subplots(1, 3)
+    x = np.arange(n)
     colours = [method_colour(m, v, k) for k, (m, v) in enumerate(zip(data["method"], data["variant"]))]
-    ax.bar(x, data["mean"], 0.65, color=colours, yerr=[_std(s) for s in data["std"]],
-           error_kw={"elinewidth": 0.7, "capsize": 2, "ecolor": "#333333"})
-    top = float(np.nanmax(data["mean"] + data["std"].fillna(0))) if len(data) else 1.0
+    joints = (data["limit_metric"] == "joint_limit_fraction").any()
+    panels = [("success_mean", "success_std", "success", True),
+              ("door_angle_mean", "door_angle_std", "door angle reached (deg)", False),
+              ("mean", "std", "joints near a limit\n(of 6, a step)" if joints else "steps with a joint\nwithin 10 % of its limit", True)]
+    for ax, (col, err, ylabel, pct) in zip(axes, panels):
+        vals = data[col].to_numpy(dtype=float)
+        ax.bar(x, np.nan_to_num(vals), 0.65, color=colours, yerr=[_std(s) for s in data[err]],
+               error_kw={"elinewidth": 0.7, "capsize": 2, "ecolor": "#333333"})
+        top = float(np.nanmax(vals + data[err].fillna(0).to_numpy())) if np.isfinite(vals).any() else 1.0
+        ax.set_xticks(x, data["label"], rotation=25 if n > 3 else 0, ha="right" if n > 3 else "center")
+        if pct:
+            ax.set_ylim(0, min(1.0, top * 1.2) if top > 0 else 1)
+            _percent_axis(ax)
+        else:
+            ax.set_ylim(0, 90)
+            ax.axhline(90, color="#999999", lw=0.6, ls=":")
+        ax.set_ylabel(ylabel)
+    last = axes[2]
+    top = last.get_ylim()[1]
     for xi, (m, s, rel, meth, var) in enumerate(zip(data["mean"], data["std"].fillna(0), data["rel_change_vs_ppo"],
                                                     data["method"], data["variant"])):
-        if np.isfinite(rel) and (meth, var) != ("ppo", ""):
-            ax.text(xi, m + s + 0.02 * top, f"{rel:+.0%}", ha="center", va="bottom", fontsize=7)
-    ax.set_xticks(x, data["label"], rotation=25 if len(data) > 4 else 0, ha="right" if len(data) > 4 else "center")
-    ax.set_ylim(0, top * 1.18 if top > 0 else 1)
-    _percent_axis(ax)
-    ax.set_ylabel("steps with a joint\nwithin 10 % of its limit")
-    ax.set_title("Dishwasher opening", loc="left", fontweight="bold", pad=10)
-    ax.text(0.0, 1.0, subtitle + " · labels: change vs PPO", transform=ax.transAxes, fontsize=6, color="#555555",
-            va="bottom")
+        if np.isfinite(rel) and meth != "ppo":
+            last.text(xi, m + s + 0.02 * top, f"{rel:+.0%}", ha="center", va="bottom", fontsize=7)
+    axes[0].set_title("Dishwasher opening", loc="left", fontweight="bold", pad=10)
+    axes[0].text(0.0, 1.0, subtitle + " · right: change vs PPO", transform=axes[0].transAxes, fontsize=6,
+                 color="#555555", va="bottom")
     fig.tight_layout()
     return fig
 

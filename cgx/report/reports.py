@@ -387,34 +387,49 @@ def build_schedule(store: Store | None, sel: Selection, methods: list[str], tota
 # ---------------------------------------------------------------------------------------------
 
 DISHWASHER_TASK = "dishwasher_open"
-JOINT_LIMIT_KEY = "joint_limit_fraction"
+JOINT_LIMIT_KEY = "joint_limit_fraction"  # a step's fraction of the 6 arm joints near a limit, episode mean
+STEPS_NEAR_LIMIT_KEY = "steps_near_limit"  # the fraction of steps with any arm joint near a limit (the paper's)
+DOOR_ANGLE_KEY = "door_angle_max"  # the largest door angle of the episode (deg)
 
 
 def build_dishwasher(store: Store, sel: Selection) -> Report:
+    """Per method: success, the door angle reached, and the paper's arm metric, the fraction of
+    steps with an arm joint within 10 % of a position limit (with its change against PPO; the
+    paper reports 59 % fewer such steps for MC+WS). Episodes recorded before the step fraction
+    existed give the per-step joint fraction instead (``limit_metric`` says which)."""
     if not sel.tasks:
         sel = Selection(**{**sel.__dict__, "tasks": (DISHWASHER_TASK,)})
     ep = store.episodes(sel)
-    ep = ep.assign(jl=extras_column(ep, JOINT_LIMIT_KEY))
-    if ep["jl"].isna().all():
-        raise CgxError(f"{store.path}: the selected episodes have no {JOINT_LIMIT_KEY!r} in extras_json")
-    per_seed = ep.groupby(GROUP + ["seed"])["jl"].agg(["mean", "count"]).reset_index()
-    per_seed = per_seed.rename(columns={"mean": "jl", "count": "episodes"})
-    agg = stats.over_seeds(per_seed.dropna(subset=["jl"]), ["jl", "episodes"])
+    steps, joints = extras_column(ep, STEPS_NEAR_LIMIT_KEY), extras_column(ep, JOINT_LIMIT_KEY)
+    if steps.isna().all() and joints.isna().all():
+        raise CgxError(f"{store.path}: the selected episodes have no {STEPS_NEAR_LIMIT_KEY!r} or "
+                       f"{JOINT_LIMIT_KEY!r} in extras_json")
+    metric = STEPS_NEAR_LIMIT_KEY if steps.notna().all() else JOINT_LIMIT_KEY
+    ep = ep.assign(jl=steps if metric == STEPS_NEAR_LIMIT_KEY else joints, door=extras_column(ep, DOOR_ANGLE_KEY),
+                   succ=ep["success"].astype(float))
+    per_seed = ep.groupby(GROUP + ["seed"]).agg(jl=("jl", "mean"), door=("door", "mean"), succ=("succ", "mean"),
+                                                episodes=("jl", "count")).reset_index()
+    agg = stats.over_seeds(per_seed.dropna(subset=["jl"]), ["jl", "succ", "door", "episodes"])
     data = _ordered(agg)
-    data = data.rename(columns={"jl_mean": "mean", "jl_std": "std", "episodes_mean": "episodes_per_seed"})
+    data = data.rename(columns={"jl_mean": "mean", "jl_std": "std", "succ_mean": "success_mean",
+                                "succ_std": "success_std", "door_mean": "door_angle_mean", "door_std": "door_angle_std",
+                                "episodes_mean": "episodes_per_seed"})
     notes = []
     rel = np.full(len(data), np.nan)
     for task in data["task"].unique():
         base = data[(data["task"] == task) & (data["method"] == "ppo") & (data["variant"] == "")]
+        base = base if not base.empty else data[(data["task"] == task) & (data["method"] == "ppo")].head(1)
         idx = data["task"] == task
         if base.empty or not base["mean"].iloc[0] > 0:
             notes.append(f"{task}: no PPO runs with a non-zero fraction, so no relative change")
             continue
         rel[idx.to_numpy()] = data.loc[idx, "mean"].to_numpy() / base["mean"].iloc[0] - 1.0
     data["rel_change_vs_ppo"] = rel
+    data["limit_metric"] = metric
     data["profile"] = ep["profile"].iloc[0]
-    data = data[["task", "method", "variant", "label", "mean", "std", "n_seeds", "episodes_per_seed",
-                 "rel_change_vs_ppo", "profile"]]
+    data = data[["task", "method", "variant", "label", "success_mean", "success_std", "door_angle_mean",
+                 "door_angle_std", "mean", "std", "rel_change_vs_ppo", "limit_metric", "n_seeds",
+                 "episodes_per_seed", "profile"]]
     if data["task"].nunique() > 1:
         raise CgxError("the dishwasher report shows one task; pick it with --task")
     fig = figures.dishwasher(data, describe(ep, sel.deterministic))

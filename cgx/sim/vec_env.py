@@ -144,6 +144,8 @@ class CgxVecEnv(VecEnv):
         self.tipped = torch.zeros(N, dtype=torch.bool)
         self.first_entry = torch.full((N,), math.nan, **f64)
         self.limit_frac_sum = torch.zeros(N, **f64)
+        self.near_limit_steps = torch.zeros(N, **f64)  # steps with an arm joint near a limit (dishwasher)
+        self.door_max = torch.zeros(N, **f64)  # the largest door angle of the episode (rad)
         self.term_names = [t.name for t in self.reward_terms]
         self.term_groups = torch.tensor([GROUP_NAMES.index(t.group) for t in self.reward_terms], dtype=torch.long)
         self.term_weights = torch.tensor([t.weight for t in self.reward_terms], **f64)
@@ -158,7 +160,8 @@ class CgxVecEnv(VecEnv):
                     "target_on_door": self.target_on_door.numpy(), "obj_start": self.obj_start.numpy(),
                     "goal_dist0": self.goal_dist0.numpy(), "obj_mass": self.obj_mass.numpy(),
                     "obj_friction": self.obj_friction.numpy(), "ep_sums": self.ep_sums.numpy(),
-                    "limit_frac_sum": self.limit_frac_sum.numpy(), "default_states": self.default_states.numpy(),
+                    "limit_frac_sum": self.limit_frac_sum.numpy(),
+                    "near_limit_steps": self.near_limit_steps.numpy(), "door_max": self.door_max.numpy(), "default_states": self.default_states.numpy(),
                     "points": self.points.numpy(), "npoints": self.npoints.numpy(),
                     "point_on_door": self.point_on_door.numpy(), "obj_radius": self.obj_radius.numpy()}
         self._group_index = [torch.nonzero(self.term_groups == g).reshape(-1) for g in range(len(GROUP_NAMES))]

@@ -189,6 +189,8 @@ def test_dishwasher_relative_change(synth_db, tmp_path):
     assert df.loc["ppo", "std"] == pytest.approx(np.std(DISHWASHER_JL["ppo"], ddof=1))
     assert df.loc["mc+ws", "rel_change_vs_ppo"] == pytest.approx(0.10 / 0.25 - 1)  # -60 %
     assert df.loc["ppo", "rel_change_vs_ppo"] == pytest.approx(0.0)
+    assert (df["success_mean"] == 1.0).all() and (df["limit_metric"] == "joint_limit_fraction").all()
+    assert df["door_angle_mean"].isna().all()  # episodes recorded before the door angle was
 
 
 def test_stats_iqm_and_probability_of_improvement(synth_db, tmp_path):

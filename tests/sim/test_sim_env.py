@@ -349,6 +349,19 @@ def test_dishwasher_env_records_joint_limit_fraction(make):
     assert "joint_limit_fraction" in ep
     assert ep["joint_limit_fraction"].min() >= 1 / 6 - 1e-6 and ep["joint_limit_fraction"].max() <= 1.0
     assert [OUTCOMES[o] for o in ep["outcome"].tolist()] == ["missed_contact"] * 2
+    assert torch.allclose(ep["steps_near_limit"], torch.ones(2))  # every step has that joint near its limit
+    assert (ep["door_angle_max"] >= ep["door_angle_final"]).all() and (ep["door_angle_max"] < 5.0).all()  # shut
+
+
+def test_dishwasher_records_the_largest_door_angle_of_the_episode(make):
+    env = make("dishwasher_open", num_envs=2, episode_length_s=0.1)
+    hinge = env.info.s_qpos + env.info.obj_qpos[0]
+    env.state[:, hinge] = [0.5, 1.0]  # doors swung open by hand: the spring shuts them over the steps
+    env._update_derived()
+    ended = run(env, hold(list(P.default_arm), P.nominal_height), 5)
+    ep = ended[0][1]
+    assert torch.allclose(ep["door_angle_max"], torch.tensor([28.65, 57.30]), atol=1.0)
+    assert (ep["door_angle_final"] < ep["door_angle_max"]).all()
 
 
 @pytest.mark.parametrize("task", ["chair_transport", "dishwasher_open"])
@@ -418,3 +431,15 @@ def test_rollout_backend_groups_are_contiguous_runs_of_one_structure(make):
         assert len({repr(x) for x in sigs[s:e]}) == 1 and models == env.physics.models[s:e]
     assert len({repr(sigs[g[0]]) for g in groups}) == len(groups)  # a structure is one group, not split
     assert env.state is env.physics.state and env.ctrl is env.physics.ctrl  # the env works on the backend's buffers
+
+
+def test_an_env_checkpoint_from_before_the_door_statistics_loads(make):
+    """Checkpoints saved before ``near_limit_steps`` and ``door_max`` existed resume with zeros."""
+    env = make("dishwasher_open", num_envs=2)
+    env.step(torch.zeros(2, 10))
+    state = env.state_dict()
+    for k in ("near_limit_steps", "door_max"):
+        del state["buffers"][k]
+    env._np["door_max"][:] = 1.0
+    env.load_state_dict(state)
+    assert (env._np["door_max"] == 0.0).all() and (env._np["near_limit_steps"] == 0.0).all()

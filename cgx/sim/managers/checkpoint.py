@@ -13,6 +13,9 @@ from tensordict import TensorDict
 EPISODE_BUFFERS = ("raw", "act", "prev", "max_tilt", "first_entry", "collided", "tipped", "goal",
                    "target_idx", "target_local", "target_on_door", "obj_start", "goal_dist0",
                    "obj_mass", "obj_friction", "ep_sums", "limit_frac_sum")
+# added after env checkpoints were saved: a checkpoint without them resumes with zeros (they feed
+# only the episode records of the dishwasher, never the learner)
+ADDED_BUFFERS = ("near_limit_steps", "door_max")
 
 
 def state_dict(env) -> dict[str, Any]:
@@ -29,7 +32,7 @@ def state_dict(env) -> dict[str, Any]:
     d: dict[str, Any] = {
         "num_envs": env.num_envs, "nstate": env.nstate, "task": env.spec.name,
         "state": env.state.copy(), "episode_length": env.episode_length_buf.numpy().copy(),
-        "contact": env._contact_np.copy(), "buffers": {k: nb[k].copy() for k in EPISODE_BUFFERS},
+        "contact": env._contact_np.copy(), "buffers": {k: nb[k].copy() for k in EPISODE_BUFFERS + ADDED_BUFFERS},
         **env.physics.object_params(),
         "generator": env.gen.get_state(), "group_weights": env.group_weights.clone(),
         "physics_resets_total": env.physics_resets_total,
@@ -55,6 +58,8 @@ def load_state_dict(env, d: dict[str, Any]) -> None:
     env._contact_np[:] = d["contact"]
     for k in EPISODE_BUFFERS:
         nb[k][:] = d["buffers"][k]
+    for k in ADDED_BUFFERS:
+        nb[k][:] = d["buffers"].get(k, 0.0)
     env.physics.load_object_params(d)
     env.gen.set_state(d["generator"])
     env.group_weights = d["group_weights"].clone()

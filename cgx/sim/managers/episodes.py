@@ -29,7 +29,11 @@ def episode_records(env, ids: torch.Tensor) -> dict[str, torch.Tensor]:
     }
     if env.record_joint_limits:
         steps = np.maximum(env.episode_length_buf.numpy()[idn], 1).astype(np.float64)
-        rec["joint_limit_fraction"] = f32(nb["limit_frac_sum"][idn] / steps)
+        rec["joint_limit_fraction"] = f32(nb["limit_frac_sum"][idn] / steps)  # of the 6 joints, a step's mean
+        rec["steps_near_limit"] = f32(nb["near_limit_steps"][idn] / steps)  # steps with any joint near (the paper's)
+    if env.kind == "door":
+        rec["door_angle_max"] = f32(np.degrees(nb["door_max"][idn]))
+        rec["door_angle_final"] = f32(np.degrees(r["door_q"][idn]))
     return rec
 
 
@@ -50,6 +54,9 @@ def track(env, contact: np.ndarray, bad: np.ndarray, ep_len: np.ndarray) -> tupl
         q = r["q"]
         near = (q < env._near_lo) | (q > env._near_hi)
         nb["limit_frac_sum"] += near.sum(axis=0) / 6.0
+        nb["near_limit_steps"] += near.any(axis=0)
+    if env.kind == "door":
+        np.maximum(nb["door_max"], r["door_q"], out=nb["door_max"])
     # the termination terms of cgx.sim.mdp.terminations (base_object_contact, object_tipped,
     # time_out), evaluated on the numpy rows
     tipover = tilt > env.max_tilt_deg if env.kind == "free" else np.zeros_like(contact)

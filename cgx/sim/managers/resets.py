@@ -139,7 +139,7 @@ def reset_with(env, env_ids: torch.Tensor | None = None, *, goals: Any = None, r
     nb["obj_friction"][idn], nb["obj_mass"][idn] = fr, ms
     # episode buffers
     env.episode_length_buf.numpy()[idn] = 0
-    for k in ("act", "prev", "raw", "ep_sums", "max_tilt", "limit_frac_sum"):
+    for k in ("act", "prev", "raw", "ep_sums", "max_tilt", "limit_frac_sum", "near_limit_steps", "door_max"):
         nb[k][idn] = 0.0
     for k in ("collided", "tipped"):
         nb[k][idn] = False
