@@ -223,6 +223,13 @@ selections:
     variants: [paper-schedule-15k]
     methods: [mc+ws]
     reports: [course]
+  dishwasher:
+    description: "dishwasher opening at dishwasher-capped: success, the door angle reached, arm joints near their limits"
+    tasks: [dishwasher_open]
+    variants: [dishwasher-capped]
+    methods: [mc+ws, ppo]
+    reports: [dishwasher, table, runs]
+    labels: {dishwasher-capped: ""}
 
 ablations:
   # The paper's own questions, each a variant of a method (a run's identity includes its variant:
