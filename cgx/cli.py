@@ -65,9 +65,10 @@ def config_show(ctx: typer.Context, as_json: bool = typer.Option(False, "--json"
     if task is not None:
         from cgx.sim.tasks.spec import SPECS, spec_of
 
-        if task not in SPECS:
+        spec = user_errors(spec_of)(task, cfg.tasks.get(task))
+        if spec is None:
             user_errors(_no_spec)(task, list(SPECS))
-        data = user_errors(spec_of)(task, cfg.tasks.get(task)).describe()
+        data = spec.describe()
         header = f"# {cfg.source}: task {task}, resolved"
     else:
         data, header = cfg.to_dict(), f"# {cfg.source}: valid"
@@ -83,7 +84,8 @@ def config_show(ctx: typer.Context, as_json: bool = typer.Option(False, "--json"
 def _no_spec(task: str, known: list[str]) -> None:
     from cgx.errors import CgxError
 
-    raise CgxError(f"--task {task}: no declared terms (tasks with a spec: {', '.join(known)})")
+    raise CgxError(f"--task {task}: no declared terms (cgx's tasks with a spec: {', '.join(known)}; "
+                   f"a task of your own has one with tasks.{task}.spec)")
 
 
 for _module in AREAS:

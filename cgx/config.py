@@ -159,8 +159,10 @@ class TaskConfig:
     """
 
     sets: list[str] = field(default_factory=list)
-    episode_length_s: float = 20.0
-    goal_radius: float = 2.0
+    episode_length_s: float | None = None
+    """Seconds an episode lasts (None: the task's own; cgx's box and chair tasks 20, the dishwasher 10)."""
+    goal_radius: float | None = None
+    """Goals are uniform in a disk of this radius (m) around the object (None: the task's own, 2.0)."""
     friction: Range | None = None
     """Object friction range [lo, hi] sampled at reset (None: the task file's, the paper's [0.2, 1.5])."""
     position_tracking: Literal["absolute", "relative"] = "absolute"
@@ -206,6 +208,10 @@ class TaskConfig:
     """A ``"module:attr"`` path to the env factory of a task cgx does not ship (``mypkg.tasks:make_env``),
     imported when its env is built or a run is planned; None: cgx's own task of this name, or a
     ``cgx.tasks`` entry point. A task with a factory needs no asset sets."""
+    spec: str | None = None
+    """A ``"module:function"`` path to a function returning a ``cgx.sim.tasks.spec.TaskSpec``: a
+    MuJoCo task of one's own, declared as data (its terms, events, rules) and run by cgx's env over
+    the objects of ``sets`` (e.g. meshes brought in with ``cgx assets import``)."""
 
 
 @dataclass
@@ -520,17 +526,25 @@ def _validate(cfg: Config) -> None:
                sel.folder, "must be a folder inside the reports folder")
     known_sets = {_yaml_key(x.name) for x in dataclasses.fields(AssetSetsConfig)}
     for name, t in cfg.tasks.items():
-        if t.factory is not None:  # its shape only: importing it is the registry's, when it is used
-            module, sep, attr = t.factory.partition(":")
-            _check(bool(sep) and all(p.isidentifier() for p in module.split(".") + attr.split(".")), f,
-                   f"tasks.{name}.factory", t.factory, "must be 'module:attribute', e.g. mypkg.tasks:make_env")
+        for key in ("factory", "spec"):  # their shape only: importing them is the registry's, when used
+            path = getattr(t, key)
+            if path is not None:
+                module, sep, attr = path.partition(":")
+                _check(bool(sep) and all(p.isidentifier() for p in module.split(".") + attr.split(".")), f,
+                       f"tasks.{name}.{key}", path, f"must be 'module:attribute', e.g. mypkg.tasks:"
+                       f"{'make_env' if key == 'factory' else 'task_spec'}")
+        _check(t.spec is None or t.factory is None, f, f"tasks.{name}.spec", t.spec,
+               "a task has a spec (cgx's env over its asset sets) or a factory (an env of its own), not both")
+        _check(t.spec is None or bool(t.sets), f, f"tasks.{name}.sets", t.sets,
+               "a declared task (tasks.<name>.spec) needs the asset sets of its objects")
         for i, s in enumerate(t.sets):
             # An imported set (``cgx assets import --set NAME``) is known by its manifest on disk.
             imported = (Path(cfg.assets.out) / s / "manifest.json").exists()
             _check(s in known_sets or imported, f, f"tasks.{name}.sets[{i}]", s,
                    f"no such asset set (generated: {', '.join(sorted(known_sets))}; "
                    f"an imported set must exist as {cfg.assets.out}/<set>/manifest.json)")
-        _check(t.episode_length_s > 0, f, f"tasks.{name}.episode_length_s", t.episode_length_s, "must be positive")
+        if t.episode_length_s is not None:
+            _check(t.episode_length_s > 0, f, f"tasks.{name}.episode_length_s", t.episode_length_s, "must be positive")
         if t.friction is not None:
             _check(t.friction[0] > 0, f, f"tasks.{name}.friction", list(t.friction), "friction must be positive")
         _check(t.failure_penalty >= 0, f, f"tasks.{name}.failure_penalty", t.failure_penalty,

@@ -77,19 +77,20 @@ def _ensure_assets(specs) -> None:
     A fresh checkout then runs `cgx run` directly; building here (not in each worker) keeps
     parallel runs from racing to build the same set. Up-to-date sets cost a manifest read.
     """
-    from cgx.assets.library import build_sets
+    from cgx.assets.library import SET_NAMES, build_sets
 
     seen = set()
     for s in specs:
         cfg = s.config()
         task = cfg.tasks.get(s.task)
-        if task is None or not task.sets:
-            continue  # e.g. toy_push: no assets
-        key = (json.dumps(dataclasses.asdict(cfg.assets), sort_keys=True, default=str), tuple(task.sets))
+        generated = [x for x in (task.sets if task is not None else []) if x in SET_NAMES]
+        if not generated:
+            continue  # e.g. toy_push, or imported sets only (`cgx assets import`: they are on disk)
+        key = (json.dumps(dataclasses.asdict(cfg.assets), sort_keys=True, default=str), tuple(generated))
         if key in seen:
             continue
         seen.add(key)
-        status = build_sets(cfg.assets, Path(cfg.assets.out), only=list(task.sets), progress=True)
+        status = build_sets(cfg.assets, Path(cfg.assets.out), only=generated, progress=True)
         built = [name for name, st in status.items() if st != "up to date"]
         if built:
             console.print(f"assets: built {', '.join(built)} into {cfg.assets.out}", highlight=False, soft_wrap=True)

@@ -34,7 +34,11 @@ EXECUTION_ONLY = ("torch_threads", "sim_threads", "save_interval", "eval_episode
 # so a finished run keeps its identity.
 ADDED_OPTIONAL = ("std_range", "contact_sharp_std", "std_schedule", "obs_history", "object_speed_cap", "substeps",
                   "base_contact", "base_contact_penalty", "rewards", "observations", "terminations", "events",
-                  "outcome_rules", "sim", "factory")
+                  "outcome_rules", "sim", "factory", "spec")
+# Task fields whose unset value became None ("the task's own") after runs were stored, every one of
+# which set them: unset, they are left out of the task's part of the hash (a profile's
+# episode_length_s is another field, hashed as before).
+TASK_OWN_DEFAULTS = ("episode_length_s", "goal_radius")
 
 
 @dataclass
@@ -100,7 +104,8 @@ def store_config(spec: RunSpec) -> dict:
 
 def identity_dict(cfg: Config, task: str, method: str, overrides: dict, train_cfg: dict) -> dict:
     d = cfg.to_dict()
-    task_cfg = {k: v for k, v in d["tasks"].get(task, {}).items() if not (k in ADDED_OPTIONAL and v is None)}
+    task_cfg = {k: v for k, v in d["tasks"].get(task, {}).items()
+                if not (k in ADDED_OPTIONAL + TASK_OWN_DEFAULTS and v is None)}
     profile = {k: v for k, v in d["profiles"][cfg.profile].items()
                if k not in EXECUTION_ONLY and not (k in ADDED_OPTIONAL and v is None)}
     return {

@@ -24,6 +24,7 @@ torch-only task needs no MuJoCo. A task of your own is registered the same way, 
 
 from __future__ import annotations
 
+import functools
 from typing import Any, Callable
 
 from cgx.contracts import GROUP_NAMES, OUTCOMES
@@ -43,14 +44,24 @@ TASKS: dict[str, str] = {
 }
 
 
+DECLARED = "cgx.sim.tasks._common:make_declared_env"  # the factory of a task declared by tasks.<name>.spec
+
+
 def known_tasks(config: Any = None) -> list[str]:
-    """cgx's tasks, the ``cgx.tasks`` entry points' and those ``config`` names a factory for."""
-    return factories.known_tasks(config, TASKS)
+    """cgx's tasks, the ``cgx.tasks`` entry points' and those ``config`` names a factory or a spec for."""
+    return list(dict.fromkeys([*factories.known_tasks(config, TASKS), *_declared(config)]))
+
+
+def _declared(config: Any) -> list[str]:
+    return [name for name, t in (getattr(config, "tasks", None) or {}).items() if getattr(t, "spec", None)]
 
 
 def resolve_factory(task: str, config: Any = None) -> tuple[Callable[..., Any], str]:
     """(the imported factory of ``task``, where its path is written); a CgxError line for an
     unknown task or a path that does not import."""
+    if task in _declared(config):
+        return functools.partial(factories.load_factory(DECLARED, "cgx.sim.tasks.DECLARED"), task=task), \
+            f"tasks.{task}.spec"
     source = factories.factory_source(task, config, TASKS)
     if source is None:
         raise CgxError(f"unknown task {task!r} (known: {', '.join(known_tasks(config))}; a task of your own "
@@ -63,6 +74,8 @@ def check_factory(task: str, config: Any = None) -> None:
     """Import ``task``'s factory where it is not one of cgx's own (a config path, an entry point),
     so that a path that does not import fails when a run is planned, not in the worker that builds
     the env; cgx's own are imported with the env (MuJoCo is slow to import)."""
+    if task in _declared(config):
+        return  # its spec function is imported when the run is planned (cgx.sim.tasks.spec.spec_of)
     source = factories.factory_source(task, config, TASKS)
     if source is None or source[0] != TASKS.get(task):
         resolve_factory(task, config)

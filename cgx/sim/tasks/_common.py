@@ -8,7 +8,7 @@ from typing import Any, Callable
 
 from cgx.assets.library import load_set
 from cgx.errors import CgxError
-from cgx.sim.tasks.spec import resolve
+from cgx.sim.tasks.spec import declared_spec, resolve
 from cgx.sim.vec_env import CgxVecEnv, ObjectVariant
 
 
@@ -69,3 +69,11 @@ def build_env(task: str, spec_fn: Callable, config: Any, num_envs: int, seed: in
         obs_history = getattr(prof, "obs_history", None) or 1
     return CgxVecEnv(spec, object_variants, num_envs, seed=seed, device=device, sim_threads=sim_threads,
                      episode_length_s=options.episode_length_s, obs_history=obs_history)
+
+
+def make_declared_env(config, num_envs: int, seed: int, device: str = "cpu", *, task: str, **options):
+    """The env of a task declared by ``tasks.<task>.spec`` (a function returning a TaskSpec): cgx's
+    MuJoCo env over the task's asset sets (``options``: :class:`EnvOptions`)."""
+    tcfg = config.tasks[task]
+    return build_env(task, lambda: declared_spec(task, tcfg), config, num_envs, seed, device,
+                     default_sets=list(tcfg.sets), options=EnvOptions.of(task, options))

@@ -32,6 +32,7 @@ the same env. Any new option is a term or a param, addressed by path.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import importlib
 import inspect
 from dataclasses import dataclass, field
@@ -42,6 +43,7 @@ from cgx.contracts import GROUP_NAMES
 from cgx.errors import CgxError
 from cgx.sim import scene as S
 from cgx.sim.mdp import observations as O
+from cgx.sim.tasks.factories import load_factory
 
 SECTIONS = ("rewards", "observations", "terminations", "events", "outcome_rules", "sim")
 
@@ -191,8 +193,8 @@ def _base_contact(v: Any, tcfg: Any) -> dict:
 
 # TaskConfig field -> (its value, the TaskConfig) -> nested changes (empty: the task's own setting)
 SHORTHANDS: dict[str, Callable[[Any, Any], dict]] = {
-    "episode_length_s": lambda v, c: {"sim": {"episode_length_s": float(v)}},
-    "goal_radius": lambda v, c: {"events": {"reset_object": {"params": {"goal_radius": float(v)}}}},
+    "episode_length_s": lambda v, c: {} if v is None else {"sim": {"episode_length_s": float(v)}},
+    "goal_radius": lambda v, c: {} if v is None else {"events": {"reset_object": {"params": {"goal_radius": float(v)}}}},
     "friction": lambda v, c: {} if v is None else {"events": {"randomize_friction": {"params": {"range": [float(x) for x in v]}}}},
     "position_tracking": lambda v, c: {"rewards": {"object_position_tracking": {"params": {"relative": True}}}} if v == "relative" else {},
     "failure_penalty": _failure_penalty,
@@ -401,9 +403,22 @@ SPECS: dict[str, str] = {
 }
 
 
+def declared_spec(task: str, tcfg: Any) -> TaskSpec:
+    """The spec that ``tasks.<task>.spec`` names (a function of no arguments returning a
+    :class:`TaskSpec`), named ``task``; one CgxError line for a path that does not import or a
+    function that returns something else."""
+    where = f"tasks.{task}.spec"
+    spec = load_factory(tcfg.spec, where)()
+    if not isinstance(spec, TaskSpec):
+        raise CgxError(f"{where} = {tcfg.spec!r}: returned {type(spec).__name__}, not a cgx.sim.tasks.spec.TaskSpec")
+    return dataclasses.replace(spec, name=task)
+
+
 def spec_of(task: str, tcfg: Any = None) -> TaskSpec | None:
     """The resolved spec of ``task`` under ``tcfg`` (its TaskConfig), or None for a task without a
     declarative spec; raises the resolution's CgxError. Builds no env (no MuJoCo model)."""
+    if tcfg is not None and getattr(tcfg, "spec", None):
+        return resolve(declared_spec(task, tcfg), tcfg, f"tasks.{task}")
     path = SPECS.get(task)
     if path is None:
         if tcfg is not None and any(getattr(tcfg, s, None) is not None for s in SECTIONS):

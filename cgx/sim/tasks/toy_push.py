@@ -247,7 +247,7 @@ def make_env(config: Any = None, num_envs: int = 64, seed: int = 0, device: str 
     """
     params = ToyPushParams()
     tasks = getattr(config, "tasks", None) or {}
-    if "toy_push" in tasks:
+    if "toy_push" in tasks and tasks["toy_push"].episode_length_s is not None:
         params.episode_length_s = float(tasks["toy_push"].episode_length_s)
     episode_length_s = kwargs.pop("episode_length_s", None)
     if episode_length_s is not None:
