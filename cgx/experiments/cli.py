@@ -294,14 +294,20 @@ def status_rows(store) -> list[dict]:
     return rows
 
 
+OUTCOME_ABBREVIATIONS = {"success": "succ", "collision": "coll", "tipover": "tip", "missed_contact": "miss",
+                         "timeout": "tout"}
 PROGRESS_COLUMNS = (
-    # (column, store metric): what `cgx status --run` shows per window of updates
-    ("succ", "log/Episode_Outcome/success"), ("coll", "log/Episode_Outcome/collision"),
-    ("tip", "log/Episode_Outcome/tipover"), ("miss", "log/Episode_Outcome/missed_contact"),
-    ("tout", "log/Episode_Outcome/timeout"), ("d_ee", "log/Metrics/ee_target_distance"),
-    ("std", "action_std"), ("w_task", "weight/task"), ("w_exp", "weight/exploration"),
-    ("sps", "samples_per_s"),
+    # (column, store metric): what `cgx status --run` shows per window of updates, after the
+    # outcome fractions of the run's task (progress_columns)
+    ("d_ee", "log/Metrics/ee_target_distance"), ("std", "action_std"), ("w_task", "weight/task"),
+    ("w_exp", "weight/exploration"), ("sps", "samples_per_s"),
 )
+
+
+def progress_columns(outcomes) -> list[tuple[str, str]]:
+    """(column, store metric) of `cgx status --run`: the training-episode fraction of each outcome
+    the run's task declares (cgx's by their short names), then PROGRESS_COLUMNS."""
+    return [(OUTCOME_ABBREVIATIONS.get(o, o), f"log/Episode_Outcome/{o}") for o in outcomes] + list(PROGRESS_COLUMNS)
 
 
 def progress_rows(store, run_id: int, every: int) -> list[dict]:
@@ -312,7 +318,10 @@ def progress_rows(store, run_id: int, every: int) -> list[dict]:
         raise CgxError(f"--every {every}: must be at least 1")
     if store.get_run(run_id) is None:
         raise CgxError(f"no run with id {run_id} in the store (see `cgx status`)")
-    df = store.metrics_df([m for _, m in PROGRESS_COLUMNS], [run_id])
+    columns = progress_columns(store.declared_outcomes([run_id]))
+    # an env that logs no per-step outcome mix (a task of one's own): the trainer's per-update one
+    fallback = {m: m.replace("log/Episode_Outcome/", "outcome/") for _, m in columns if "Episode_Outcome" in m}
+    df = store.metrics_df([m for _, m in columns] + list(fallback.values()), [run_id])
     if df.empty:
         return []
     wide = df.pivot_table(index="update", columns="name", values="value", aggfunc="mean")
@@ -321,8 +330,10 @@ def progress_rows(store, run_id: int, every: int) -> list[dict]:
     for w, row in windows.iterrows():
         first, last = int(w) * every + 1, min(int(w + 1) * every, int(wide.index.max()))
         rec = {"updates": f"{first}-{last}"}
-        for col, metric in PROGRESS_COLUMNS:
+        for col, metric in columns:
             v = row.get(metric)
+            if (v is None or v != v) and metric in fallback:
+                v = row.get(fallback[metric])
             rec[col] = None if v is None or v != v else float(v)
         out.append(rec)
     return out
@@ -333,20 +344,22 @@ def _progress(ctx, db, run_id, every, as_json):
     with _existing_store(ctx, db) as store:
         run = store.get_run(run_id) or {}
         rows = progress_rows(store, run_id, every)
+        outcome_cols = [c for c, m in progress_columns(store.declared_outcomes([run_id])) if "Episode_Outcome" in m]
     if as_json:
         print_json(rows)
         return
     key = "/".join(str(x) for x in (run.get("task"), run.get("method"), run.get("variant"), f"seed{run.get('seed')}") if x)
     table = Table(title=f"run {run_id} ({key}): training episodes, mean over {every} updates",
-                  caption="succ/coll/tip/miss/tout: outcome fractions of the episodes that ended; d_ee: "
+                  caption=f"{'/'.join(outcome_cols)}: outcome fractions of the episodes that ended; d_ee: "
                           "hook-to-contact-target distance (m); sps: samples/s", box=box.SIMPLE_HEAD,
                   collapse_padding=True, pad_edge=False)
     table.add_column("updates", no_wrap=True)
-    for col, _ in PROGRESS_COLUMNS:
+    shown = outcome_cols + [c for c, _ in PROGRESS_COLUMNS]
+    for col in shown:
         table.add_column(col, justify="right", no_wrap=True)
     for r in rows:
         cells = []
-        for col, _ in PROGRESS_COLUMNS:
+        for col in shown:
             v = r[col]
             cells.append("-" if v is None else f"{v / 1000:.1f}k" if col == "sps" else f"{v:.2f}" if col in ("d_ee", "std")
                          or col.startswith("w_") else f"{v:.0%}")
@@ -534,12 +547,14 @@ def register(app: typer.Typer) -> None:
                 if thin is not None and unfinished:
                     from cgx.store.thin import report_metric
 
-                    def flt(df):
+                    def keep_carried(df):
                         # a carried run keeps every row of the metrics the reports read, so that its
                         # curve is thinned as a straight run's once it is exported finished; the rest
                         # of its training log stays on the machine that trained it
                         whole = (df["run_id"].isin(unfinished) & report_metric(df["name"])).to_numpy()
                         return df[whole | df.index.isin(thin(df[~df["run_id"].isin(unfinished)]).index)]
+
+                    flt = keep_carried
                 for p in store.export_csv(csv, table, metrics_filter=flt, gzip=gzip):
                     console.print(str(p), highlight=False, soft_wrap=True)
                 if carry:

@@ -52,6 +52,16 @@ def trained(tmp_path_factory):
     return cfg, folder / "results.sqlite", folder
 
 
+def test_cgx_status_shows_the_training_fraction_of_each_declared_outcome(trained):
+    cfg, db, _ = trained
+    res = cgx("-c", cfg, "status", "--db", db, "--run", 1, "--every", 2, "--json")
+    assert res.exit_code == 0, res.output
+    rows = json.loads(res.output)
+    assert rows and {"succ", "too_slow", "miss", "fell_off"} <= set(rows[0]) and "tip" not in rows[0]
+    ended = [r for r in rows if r["succ"] is not None]  # windows in which training episodes ended
+    assert all(abs(sum(r[c] for c in ("succ", "too_slow", "miss", "fell_off")) - 1.0) < 1e-6 for r in ended)
+
+
 def test_the_store_holds_the_tasks_own_outcomes(trained):
     _, db, _ = trained
     with Store(db) as s:
