@@ -443,3 +443,19 @@ def test_an_env_checkpoint_from_before_the_door_statistics_loads(make):
     env._np["door_max"][:] = 1.0
     env.load_state_dict(state)
     assert (env._np["door_max"] == 0.0).all() and (env._np["near_limit_steps"] == 0.0).all()
+
+
+def test_the_rollout_backend_has_the_physics_interface(make):
+    """Everything the env uses of a backend is on cgx.sim.physics.Physics (a second backend
+    implements exactly that)."""
+    import inspect
+
+    from cgx.sim.physics import Physics
+
+    env = make("box_push", num_envs=2)
+    wanted = {n for n, _ in inspect.getmembers(Physics) if not n.startswith("_")} | set(Physics.__annotations__)
+    missing = [n for n in wanted if not hasattr(env.physics, n)]
+    assert not missing
+    n, k = env.num_envs, env.physics.substeps
+    assert env.physics.state.shape == (n, env.physics.nstate) and env.physics.ctrl.shape == (n, k, env.physics.nu)
+    assert env.physics.sens_out.shape == (n, k, env.physics.nsens)

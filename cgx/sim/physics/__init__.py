@@ -3,10 +3,59 @@
 The env (``cgx.sim.vec_env.CgxVecEnv``) owns the task: resets, observations, rewards, outcomes.
 A backend owns the models and the simulator: the per-env model copies and their randomised
 object parameters, the buffers the state and controls live in, and one ``step`` that advances every
-env by a control step's substeps and records the base-object contact sensor. ``rollout`` is
-MuJoCo's threaded ``mujoco.rollout`` on the CPU (:mod:`cgx.sim.physics.rollout`).
+env by a control step's substeps and records the base-object contact sensor. :class:`Physics` is
+the interface the env uses, and nothing else of a backend; ``rollout`` is MuJoCo's threaded
+``mujoco.rollout`` on the CPU (:mod:`cgx.sim.physics.rollout`).
 """
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+import numpy as np
 
 from cgx.sim.physics.rollout import RolloutPhysics
 
-__all__ = ["RolloutPhysics"]
+__all__ = ["Physics", "RolloutPhysics"]
+
+
+class Physics(Protocol):
+    """What the env reads and writes of a backend.
+
+    Buffers, each env one row (MuJoCo's full-physics state layout, ``cgx.sim.scene.STATE_SPEC``):
+    ``state`` (N, nstate), the state every env starts its next control step from (the env writes
+    resets into it and copies the step's last substep back); ``ctrl`` (N, substeps, nu), the
+    controls of each substep; ``state_out`` (N, substeps, nstate) and ``sens_out`` (N, substeps,
+    nsens), what ``step`` wrote (the base-object contact sensor is a column of ``sens_out``).
+    """
+
+    name: str
+    num_envs: int
+    substeps: int
+    nstate: int
+    nu: int
+    nsens: int
+    models: list  # the per-env MuJoCo models (host), whose object parameters the resets randomise
+    state: np.ndarray
+    ctrl: np.ndarray
+    state_out: np.ndarray
+    sens_out: np.ndarray
+
+    def step(self) -> None:
+        """Every env through the substeps from ``state`` with ``ctrl``, into ``state_out``, ``sens_out``."""
+
+    def bind_object_params(self, body_index: Any, geom_index: list) -> None:
+        """Which bodies' mass and inertia, and which of each env's geoms' friction, the resets write."""
+
+    def write_object_params(self, ids: np.ndarray, friction: np.ndarray, masses: np.ndarray,
+                            inertias: np.ndarray) -> None:
+        """The resets' randomised values of envs ``ids`` (one row each)."""
+
+    def object_params(self) -> dict:
+        """Copies of every env's randomised values (a checkpoint carries them)."""
+
+    def load_object_params(self, d: dict) -> None:
+        """Restore :meth:`object_params`."""
+
+    def close(self) -> None:
+        """Release the simulator (threads, device memory)."""
