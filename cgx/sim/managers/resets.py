@@ -132,9 +132,10 @@ def reset_with(env, env_ids: torch.Tensor | None = None, *, goals: Any = None, r
         env._door_lever[:, 1, idn] = lever = p0 - dn["anchor"][:, idn]
         kxv, kv = rodrigues_parts_rows(dn["axis"][:, idn], lever)
         env._door_kxv[:, 1, idn], env._door_kv[1, idn] = kxv, kv
-    fr = f64(friction).reshape(n) if friction is not None else events.uniform_np(*ev["randomize_friction"].params["range"], u["friction"])
-    ms = f64(mass).reshape(n) if mass is not None else events.uniform_np(*ev["randomize_mass"].params["range"], u["mass"])
-    bm = env.base_mass0 + events.uniform_np(-ev["randomize_mass"].params["base_mass_delta"], ev["randomize_mass"].params["base_mass_delta"], u["base_mass"])
+    fric, rm = ev["randomize_friction"].params, ev["randomize_mass"].params
+    fr = f64(friction).reshape(n) if friction is not None else events.uniform_np(*fric["range"], u["friction"])
+    ms = f64(mass).reshape(n) if mass is not None else events.uniform_np(*rm["range"], u["mass"])
+    bm = env.base_mass0 + events.uniform_np(-rm["base_mass_delta"], rm["base_mass_delta"], u["base_mass"])
     env._write_models(idn, fr, ms, bm)
     nb["obj_friction"][idn], nb["obj_mass"][idn] = fr, ms
     # episode buffers
