@@ -32,9 +32,8 @@ class SmokeRun:
     """The actor's std at init, as the checkpoint carries it (clamped to its range)."""
 
 
-@pytest.fixture(scope="session")
-def box_assets(tmp_path_factory) -> Path:
-    """One built box (the only set the box task needs)."""
+def one_object_set(tmp_path_factory, field: str, name: str) -> Path:
+    """An asset root holding the generated set ``name`` (config field ``field``) with one object."""
     import torch
 
     from cgx.assets.library import build_sets
@@ -42,10 +41,22 @@ def box_assets(tmp_path_factory) -> Path:
 
     torch.set_num_threads(1)
     cfg = default_config()
-    cfg.assets.sets.boxes.count = 1
-    root = tmp_path_factory.mktemp("assets")
-    build_sets(cfg.assets, root, only=["boxes"], jobs=1, progress=False)
+    getattr(cfg.assets.sets, field).count = 1
+    root = tmp_path_factory.mktemp(f"{name}_assets")
+    build_sets(cfg.assets, root, only=[name], jobs=1, progress=False)
     return root
+
+
+@pytest.fixture(scope="session")
+def box_assets(tmp_path_factory) -> Path:
+    """One built box (the only set the box task needs)."""
+    return one_object_set(tmp_path_factory, "boxes", "boxes")
+
+
+@pytest.fixture(scope="session")
+def dishwasher_assets(tmp_path_factory) -> Path:
+    """One built dishwasher (the only set the dishwasher task needs)."""
+    return one_object_set(tmp_path_factory, "dishwasher", "dishwasher")
 
 
 @pytest.fixture(scope="session")

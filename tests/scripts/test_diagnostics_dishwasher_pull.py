@@ -8,29 +8,12 @@ from __future__ import annotations
 import json
 import math
 
-import pytest
 from scripts_helpers import ROOT
 
 SCRIPT = "reports/diagnostics/dishwasher_pull.py"
 STEPS = 130  # 60 approach + 40 insertion + 30 of the pull: the tilted hook has the door moving by then
 PHASE_FIELDS = {"door_deg", "handle_dist", "success", "collision", "ee_z", "ee_z_min", "corner_above_bar", "steps",
                 "joint_limit_fraction", "hook_low_fraction"}
-
-
-@pytest.fixture(scope="module")
-def dishwasher_assets(tmp_path_factory):
-    """One built dishwasher (the only set the task needs)."""
-    import torch
-
-    from cgx.assets.library import build_sets
-    from cgx.config import default_config
-
-    torch.set_num_threads(1)
-    cfg = default_config()
-    cfg.assets.sets.dishwasher.count = 1
-    root = tmp_path_factory.mktemp("dishwasher_assets")
-    build_sets(cfg.assets, root, only=["dishwasher"], jobs=1, progress=False)
-    return root
 
 
 def test_diagnostics_dishwasher_pull(run_script, dishwasher_assets):
