@@ -104,6 +104,8 @@ profiles:
     learning_rate: 1.0e-4
     save_interval: 500
     eval_episodes: 1000
+    backend: warp               # MuJoCo Warp (pip install -e '.[gpu]'), 4096 worlds on one GPU
+    device: cuda
   cpu:                          # a 2-core machine, well under an hour a run
     num_envs: 512               # 1024 envs ran ~1.5x more samples/s than 256 (the learner's fixed cost)
     num_steps_per_env: 24

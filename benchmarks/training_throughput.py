@@ -46,12 +46,12 @@ def sim_only(env, steps: int, reps: int) -> float:
     return reps * steps * env.num_envs / (time.perf_counter() - t)
 
 
-def training(env, cfg: dict, updates: int) -> dict:
+def training(env, cfg: dict, updates: int, device: str = "cpu") -> dict:
     """Per-update collection and learning seconds of ``updates`` updates of rsl_rl's runner."""
     from rsl_rl.runners import OnPolicyRunner
 
     with contextlib.redirect_stdout(io.StringIO()):
-        runner = OnPolicyRunner(env, cfg, log_dir=None, device="cpu")
+        runner = OnPolicyRunner(env, cfg, log_dir=None, device=device)
     times: list[tuple[float, float]] = []
     log = runner.logger.log
 

@@ -257,6 +257,12 @@ class ProfileConfig:
     terminal_bootstrap_groups: list[str] = field(default_factory=list)
     """Multi-critic heads that bootstrap at every episode end, not only at time-outs. Single-critic
     methods have no per-group head, so for them this does not apply."""
+    backend: Literal["rollout", "warp"] = "rollout"
+    """The physics backend (cgx.sim.physics): ``rollout``, threaded ``mujoco.rollout`` on the CPU;
+    ``warp``, MuJoCo Warp (the ``gpu`` extra) on ``device``. A different simulator (float32), so
+    part of the run's identity."""
+    device: str = "cpu"
+    """Where the learner and the ``warp`` backend run (``cpu``, ``cuda``, ``cuda:1``)."""
 
 
 @dataclass
@@ -491,6 +497,8 @@ def _validate(cfg: Config) -> None:
                 raise ConfigError(f, f"profiles.{name}.std_schedule", p.std_schedule, str(err).split(": ", 1)[-1]) from None
             lo = min(spec.get("value", 1.0), spec.get("from", 1.0), spec.get("to", 1.0))
             _check(lo > 0, f, f"profiles.{name}.std_schedule", p.std_schedule, "an action std must stay positive")
+        _check(p.device == "cpu" or p.device.startswith("cuda"), f, f"profiles.{name}.device", p.device,
+               "must be cpu, cuda or cuda:N")
         if p.obs_history is not None:
             _check(p.obs_history >= 1, f, f"profiles.{name}.obs_history",
                    p.obs_history, "must be an integer of at least 1 (or null: the current frame only)")

@@ -107,6 +107,7 @@ class RunSelection:
     seed_list: Optional[str] = None  # "0,1,2"
     profile: Optional[str] = None
     grid: list[str] = field(default_factory=list)  # --set KEY=a,b,c
+    backend: Optional[str] = None  # --backend: the profile's backend unless given
 
 
 @dataclass(frozen=True)
@@ -125,6 +126,21 @@ class RunOptions:
     slurm_cpus: int = 2
     as_json: bool = False
     time_limit: Optional[str] = None
+
+
+def _backend_grid(cfg, sel: RunSelection) -> list[str]:
+    """``--backend B`` as the variant ``profiles.<profile>.backend=B`` (nothing when B is the
+    profile's own backend): another simulator gives other runs, in folders of their own."""
+    from cgx.sim.physics import BACKENDS
+
+    if sel.backend is None:
+        return []
+    if sel.backend not in BACKENDS:
+        raise CgxError(f"--backend {sel.backend!r}: must be one of {', '.join(BACKENDS)}")
+    profile = sel.profile or cfg.profile
+    if profile not in cfg.profiles or cfg.profiles[profile].backend == sel.backend:
+        return []
+    return [f"profiles.{profile}.backend={sel.backend}"]
 
 
 @user_errors
@@ -146,7 +162,8 @@ def _run(ctx, sel: RunSelection, opts: RunOptions):
     runs_root, db_path = base.paths(opts.runs_dir, opts.db)
     seed_values = parse_seeds(sel.seeds, sel.seed_list, base.cfg.seeds)
     specs = plan_runs(base.raw, base.source, tasks=sel.tasks, methods=sel.methods, ablations=sel.ablations,
-                      seeds=seed_values, profile=sel.profile, grid=sel.grid, runs_root=runs_root, base=base.cfg)
+                      seeds=seed_values, profile=sel.profile, grid=sel.grid + _backend_grid(base.cfg, sel),
+                      runs_root=runs_root, base=base.cfg)
     # A folder may hold only one config: check them all before anything is written.
     for s in specs:
         meta = Path(s.run_dir) / "run.json"
@@ -443,6 +460,7 @@ def register(app: typer.Typer) -> None:
         force: bool = typer.Option(False, "--force", help="Re-run finished runs from scratch."),
         no_eval: bool = typer.Option(False, "--no-eval", help="Train only; evaluate later with `cgx eval`."),
         grid: list[str] = typer.Option([], "--set", help="Variant overrides: KEY=a,b,c gives one variant per value; several --set give a grid. Learner keys start with method. (e.g. method.algorithm.advantage_mix=raw)."),
+        backend: Optional[str] = typer.Option(None, "--backend", help="Physics backend: rollout (mujoco.rollout, CPU) | warp (MuJoCo Warp, the gpu extra; on the profile's device). Default: the profile's. Another backend than the profile's is the variant profiles.<profile>.backend=<backend> (a different simulator, so other runs)."),
         dry_run: bool = typer.Option(False, "--dry-run", help="Print the runs (and their config hashes) without running."),
         slurm_partition: Optional[str] = typer.Option(None, "--slurm-partition", help="Slurm partition (--executor slurm)."),
         slurm_time_min: int = typer.Option(24 * 60, "--slurm-time-min", help="Slurm time limit per run, minutes."),
@@ -461,7 +479,7 @@ def register(app: typer.Typer) -> None:
 
         Here --set KEY=a,b,c makes variants (one run per value, a grid over several keys); the global `cgx --set KEY=VALUE run ...` changes the base config instead.
         """
-        _run(ctx, RunSelection(task, method, ablation, seeds, seed_list, profile, grid),
+        _run(ctx, RunSelection(task, method, ablation, seeds, seed_list, profile, grid, backend),
              RunOptions(jobs, executor, runs_dir, db, force, no_eval, dry_run, slurm_partition, slurm_time_min,
                         slurm_cpus, as_json, time_limit))
 

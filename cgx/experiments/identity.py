@@ -29,12 +29,15 @@ from cgx.errors import CgxError
 # bits (one mc+ws update on 512 envs: parameters differ by up to 4e-8 between 1 and 2 threads) and
 # a run repeats bit for bit only at the torch_threads its config.yaml records. sim_threads does
 # not change the physics (tests/sim: 1 and 2 MuJoCo threads give identical rollouts).
-EXECUTION_ONLY = ("torch_threads", "sim_threads", "save_interval", "eval_episodes")
+EXECUTION_ONLY = ("torch_threads", "sim_threads", "save_interval", "eval_episodes", "device")
 # Profile and task fields added after runs were stored: unset (None), they are left out of the hash,
 # so a finished run keeps its identity.
 ADDED_OPTIONAL = ("std_range", "contact_sharp_std", "std_schedule", "obs_history", "object_speed_cap", "substeps",
                   "base_contact", "base_contact_penalty", "rewards", "observations", "terminations", "events",
                   "outcome_rules", "sim", "factory", "spec")
+# Profile fields added after runs were stored, with a default every stored run had: at that
+# default they are left out of the hash.
+ADDED_DEFAULTS = {"backend": "rollout"}
 # Task fields whose unset value became None ("the task's own") after runs were stored, every one of
 # which set them: unset, they are left out of the task's part of the hash (a profile's
 # episode_length_s is another field, hashed as before).
@@ -107,7 +110,8 @@ def identity_dict(cfg: Config, task: str, method: str, overrides: dict, train_cf
     task_cfg = {k: v for k, v in d["tasks"].get(task, {}).items()
                 if not (k in ADDED_OPTIONAL + TASK_OWN_DEFAULTS and v is None)}
     profile = {k: v for k, v in d["profiles"][cfg.profile].items()
-               if k not in EXECUTION_ONLY and not (k in ADDED_OPTIONAL and v is None)}
+               if k not in EXECUTION_ONLY and not (k in ADDED_OPTIONAL and v is None)
+               and not (k in ADDED_DEFAULTS and v == ADDED_DEFAULTS[k])}
     return {
         "task": task,
         "task_cfg": task_cfg,

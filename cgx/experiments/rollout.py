@@ -67,8 +67,8 @@ def max_episode_steps(env: Any) -> int:
 def load_policy(env: Any, train_cfg: dict, checkpoint_file: str | Path):
     """The actor of a checkpoint, built by rsl_rl's runner from the run's own learner config."""
     with contextlib.redirect_stdout(io.StringIO()):  # rsl_rl prints the networks
-        runner = OnPolicyRunner(env, copy.deepcopy(train_cfg), log_dir=None, device="cpu")
-    loaded = torch.load(checkpoint_file, weights_only=False, map_location="cpu")
+        runner = OnPolicyRunner(env, copy.deepcopy(train_cfg), log_dir=None, device=str(env.device))
+    loaded = torch.load(checkpoint_file, weights_only=False, map_location=str(env.device))
     runner.alg.load(loaded, {"actor": True, "critic": True, "optimizer": False, "iteration": False}, True)
     policy = runner.alg.get_policy()
     policy.eval()

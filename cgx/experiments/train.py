@@ -134,9 +134,10 @@ def _set_rng_state(state: dict | None) -> None:
 
 def build_env(task: str, cfg: Any, num_envs: int, seed: int, env_factory: Callable | None = None, **overrides: Any):
     """The task's VecEnv through the registry (``cgx.sim.tasks.make_env``), sized by the profile;
-    ``overrides`` (e.g. ``assets_root``, ``episode_length_s``) go to the factory and win."""
+    ``overrides`` (e.g. ``assets_root``, ``episode_length_s``) go to the factory and win. The env is
+    on the profile's ``device``, as is the learner."""
     prof = cfg.profiles[cfg.profile]
-    kwargs = {}
+    kwargs = {"device": prof.device}
     if prof.episode_length_s is not None:
         kwargs["episode_length_s"] = prof.episode_length_s
     kwargs.update(overrides)
@@ -368,7 +369,7 @@ def _train(spec: RunSpec, db_path: str | Path, *, env_factory: Callable | None =
                   f"({spec.config_hash})", flush=True)
             env = build_env(spec.task, cfg, prof.num_envs, spec.seed, env_factory)
             train_cfg = with_logger(spec.train_cfg, cfg.logging.logger, cfg.logging.project)
-            runner = OnPolicyRunner(env, train_cfg, log_dir=str(run_dir / "tb"), device="cpu")
+            runner = OnPolicyRunner(env, train_cfg, log_dir=str(run_dir / "tb"), device=str(env.device))
             # The git state of cgx's tree (not of the site-packages rsl_rl lives in) next to the TB logs.
             runner.logger.git_status_repos = [str(Path(__file__).resolve())]
             if latest is not None:

@@ -12,6 +12,10 @@ does exactly the work the env's physics did (it measured 4-8 % faster than ``raw
 command lets the arm settle on fewer contacts than random actions do). ``ratio_replay`` is
 therefore the stricter overhead measure.
 
+With ``reference`` (an env of the same task, seed and size on another backend, ``cgx env check
+--backend warp`` builds one on ``rollout``), every step's actions drive both, and the largest
+absolute difference of their physics states over the rollout is ``max_state_error_vs_rollout``.
+
 An env without MuJoCo physics (``toy_push``, a torch-only task of your own) gets the rollout, its
 outcome counts (in the names it declares) and its own throughput; the raw baselines and their
 ratios are None.
@@ -28,9 +32,10 @@ from cgx.sim.tasks.env_outcomes import declared_outcomes, outcome_names
 
 
 def random_rollout(env: Any, steps: int, seed: int = 0, block: int = 10, progress: Any = None,
-                   task: str | None = None) -> dict:
+                   task: str | None = None, reference: Any = None) -> dict:
     """Step ``env`` with uniform random actions in [-1, 1]; returns dims, reward-group means,
-    outcome counts and throughput (``env_steps_per_s``, ``raw_steps_per_s``, ``ratio``)."""
+    outcome counts and throughput (``env_steps_per_s``, ``raw_steps_per_s``, ``ratio``), and with
+    ``reference`` the largest state difference from it (``max_state_error_vs_rollout``)."""
     g = torch.Generator().manual_seed(seed)
     n = env.num_envs
     obs = env.get_observations()
@@ -39,6 +44,7 @@ def random_rollout(env: Any, steps: int, seed: int = 0, block: int = 10, progres
     counts = {o: 0 for o in outcomes}
     physics = hasattr(env, "raw_rollout_seconds")  # a MuJoCo env: the bare-physics baselines apply
     env_time = raw_time = replay_time = 0.0
+    state_error = 0.0
     done_steps = 0
     while done_steps < steps:
         k = min(block, steps - done_steps)
@@ -49,6 +55,9 @@ def random_rollout(env: Any, steps: int, seed: int = 0, block: int = 10, progres
             t = time.perf_counter()
             _, _, _, ex = env.step(a)
             env_time += time.perf_counter() - t
+            if reference is not None:
+                reference.step(a)
+                state_error = max(state_error, float(abs(env.state - reference.state).max()))
             if physics:
                 inputs.append((state0, env.ctrl.copy()))
             group_sum += ex["reward_groups"].double().mean(0).cpu()
@@ -65,6 +74,7 @@ def random_rollout(env: Any, steps: int, seed: int = 0, block: int = 10, progres
     replay_sps = steps * n / replay_time if physics else None
     return {
         "task": task or getattr(env, "cfg", {}).get("task"),
+        "backend": env.physics.name if physics else None,
         "num_envs": n,
         "steps": steps,
         "sim_threads": getattr(env, "nthread", 1),
@@ -81,4 +91,5 @@ def random_rollout(env: Any, steps: int, seed: int = 0, block: int = 10, progres
         "ratio": env_sps / raw_sps if physics else None,
         "raw_replay_steps_per_s": replay_sps,
         "ratio_replay": env_sps / replay_sps if physics else None,
+        "max_state_error_vs_rollout": state_error if reference is not None else None,
     }

@@ -81,7 +81,7 @@ class CgxVecEnv(VecEnv):
 
     def __init__(self, spec: TaskSpec, objects: list[ObjectVariant], num_envs: int, seed: int = 0,
                  device: str = "cpu", sim_threads: int = 1, params: R.RobotParams = R.DEFAULT_PARAMS,
-                 episode_length_s: float | None = None, obs_history: int = 1):
+                 episode_length_s: float | None = None, obs_history: int = 1, backend: str = "rollout"):
         if not objects:
             raise ValueError("no objects")
         self.spec, self.params, self.objects = spec, params, objects
@@ -109,7 +109,7 @@ class CgxVecEnv(VecEnv):
         self.gen = torch.Generator().manual_seed(int(seed))
         N = self.num_envs
 
-        base_models = layout.build(self, objects, params, sim_threads)  # the backend and the env layout
+        base_models = layout.build(self, objects, params, sim_threads, backend)  # the backend and the env layout
         info = self.info
         # --- the backend's buffers (numpy, float64), and torch views of them ---
         self.nstate, self.nu, self.nsens = info.nstate, base_models[0].nu, base_models[0].nsensordata

@@ -157,3 +157,24 @@ def test_benchmarks_training_throughput(run_script, box_assets):
     head, row = out.splitlines()
     assert code == 0 and head.split()[:8] == ["task", "N", "sim", "collect", "learn", "limit", "train", "train/limit"]
     assert row.split()[0] == "box_push" and 0.05 < float(row.split()[-1]) < 1.5
+
+
+def test_benchmarks_gpu_throughput(run_script, box_assets):
+    pytest.importorskip("mujoco_warp")
+    common = ("--tasks", "box_push", "--num-envs", 4, "--steps", 2, "--updates", 2, "--assets", box_assets,
+              "--backends", "warp", "rollout", "--device", "cpu")
+    code, out = run_script("benchmarks/gpu_throughput.py", *common, "--json")
+    assert code == 0
+    rows = json.loads(out)
+    assert [(r["backend"], r["num_envs"]) for r in rows] == [("warp", 4), ("rollout", 4)]
+    warp, roll = rows
+    assert warp["physics_over_rollout"] == pytest.approx(warp["physics_sps"] / roll["physics_sps"])
+    for net in ("mlp", "lstm"):
+        assert warp[f"train_sps_{net}"] > 0 and roll[f"train_sps_{net}"] > 0
+        limit = 1.0 / (1.0 / roll["env_sps"] + 1.0 / roll[f"learn_sps_{net}"])
+        assert roll[f"limit_sps_{net}"] == pytest.approx(limit)
+    code, out = run_script("benchmarks/gpu_throughput.py", *common, "--networks", "mlp")
+    lines = out.splitlines()
+    assert code == 0 and lines[0].startswith("task") and "warp on cpu: CPU" in lines[0]
+    assert re.match(r"box_push +warp +4 .* physics/rollout \d", lines[1]), out
+    assert re.match(r"box_push +rollout +4 .* limit mlp \d", lines[2]), out

@@ -12,16 +12,17 @@ from cgx.sim import robot as R
 from cgx.sim import scene as S
 from cgx.sim.kinematics import ArmFK
 from cgx.sim.managers import derived
-from cgx.sim.physics import RolloutPhysics
+from cgx.sim.physics import make_physics
 
 
-def build(env, objects: list, params: R.RobotParams, sim_threads: int) -> list:
+def build(env, objects: list, params: R.RobotParams, sim_threads: int, backend: str = "rollout") -> list:
     """Compile the objects' scenes, lay the envs out by (structure group, variant) and start the
     physics backend on them; returns the compiled per-variant models."""
     N = env.num_envs
     base_models = [S.compile_scene(o.xml_path, params) for o in objects]
-    for m in base_models:
-        m.opt.timestep = env.physics_dt  # before the per-env copies
+    for m in base_models:  # before the backend copies them
+        m.opt.timestep = env.physics_dt
+        m.geom_friction[m.geom("floor").id, 0] = env.spec.sim["floor_friction"]  # TaskSpec.floor_friction
     infos = [S.scene_info(m) for m in base_models]
     kinds = {i.kind for i in infos}
     if len(kinds) != 1 or len({i.nstate for i in infos}) != 1:
@@ -37,8 +38,8 @@ def build(env, objects: list, params: R.RobotParams, sim_threads: int) -> list:
     order = sorted(range(len(objects)), key=lambda v: (sigs.index(infos[v].signature), v))
     env.env_variant = torch.tensor(np.repeat(order, counts[order]), dtype=torch.long)
     env._variant_models, env._variant_infos = base_models, infos
-    env.physics = RolloutPhysics(base_models, env.env_variant.tolist(), [i.signature for i in infos],
-                                  env.substeps, nthread=sim_threads)
+    env.physics = make_physics(backend, base_models, env.env_variant.tolist(), [i.signature for i in infos],
+                               env.substeps, sim_threads=sim_threads, device=env.device)
     env.models = env.physics.models
     return base_models
 

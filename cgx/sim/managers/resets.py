@@ -175,8 +175,6 @@ def write_models(env, ids: np.ndarray, friction: np.ndarray, mass: np.ndarray, b
 
 def init_model_constants(env, base_models: list[mujoco.MjModel]) -> None:
     info = env.info
-    for m in base_models + env.models:  # floor friction (see TaskSpec.floor_friction)
-        m.geom_friction[m.geom("floor").id, 0] = env.spec.sim["floor_friction"]
     m0 = base_models[0]
     env.base_mass0 = float(m0.body_mass[info.base_body])
     env.base_inertia0 = m0.body_inertia[info.base_body].copy()

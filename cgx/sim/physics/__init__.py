@@ -5,7 +5,8 @@ A backend owns the models and the simulator: the per-env model copies and their 
 object parameters, the buffers the state and controls live in, and one ``step`` that advances every
 env by a control step's substeps and records the base-object contact sensor. :class:`Physics` is
 the interface the env uses, and nothing else of a backend; ``rollout`` is MuJoCo's threaded
-``mujoco.rollout`` on the CPU (:mod:`cgx.sim.physics.rollout`).
+``mujoco.rollout`` on the CPU (:mod:`cgx.sim.physics.rollout`); ``warp`` is MuJoCo Warp on a GPU or
+Warp's CPU device (:mod:`cgx.sim.physics.warp`, the ``gpu`` extra).
 """
 
 from __future__ import annotations
@@ -14,9 +15,12 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from cgx.errors import CgxError
 from cgx.sim.physics.rollout import RolloutPhysics
 
-__all__ = ["Physics", "RolloutPhysics"]
+__all__ = ["BACKENDS", "Physics", "RolloutPhysics", "make_physics"]
+
+BACKENDS = ("rollout", "warp")
 
 
 class Physics(Protocol):
@@ -59,3 +63,18 @@ class Physics(Protocol):
 
     def close(self) -> None:
         """Release the simulator (threads, device memory)."""
+
+
+def make_physics(backend: str, base_models: list, env_variant: list[int], signatures: list, substeps: int,
+                 sim_threads: int = 1, device: str = "cpu") -> Physics:
+    """The backend ``backend`` over these models (``device``: where ``warp`` runs; ``rollout`` is
+    on the CPU and uses ``sim_threads`` threads)."""
+    if backend == "rollout":
+        return RolloutPhysics(base_models, env_variant, signatures, substeps, nthread=sim_threads)
+    if backend == "warp":
+        try:  # an optional extra: imported only when chosen
+            from cgx.sim.physics.warp import WarpPhysics
+        except ImportError as err:
+            raise CgxError(f"backend warp needs MuJoCo Warp: pip install -e '.[gpu]' ({err})") from None
+        return WarpPhysics(base_models, env_variant, signatures, substeps, device=device)
+    raise CgxError(f"unknown physics backend {backend!r} (known: {', '.join(BACKENDS)})")

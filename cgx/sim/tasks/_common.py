@@ -39,6 +39,7 @@ class EnvOptions:
     sim_threads: int | None = None  # default: the active profile's
     object_variants: list | None = None  # a ready list of ObjectVariant, bypassing the asset library (tests)
     obs_history: int | None = None  # default: the active profile's
+    backend: str | None = None  # the physics backend (default: the active profile's)
 
     @classmethod
     def of(cls, task: str, kwargs: dict[str, Any]) -> "EnvOptions":
@@ -67,8 +68,9 @@ def build_env(task: str, spec_fn: Callable, config: Any, num_envs: int, seed: in
     obs_history = options.obs_history
     if obs_history is None:  # the actor's input is part of the run, so eval and playback get it too
         obs_history = getattr(prof, "obs_history", None) or 1
+    backend = options.backend or (prof.backend if prof is not None else "rollout")
     return CgxVecEnv(spec, object_variants, num_envs, seed=seed, device=device, sim_threads=sim_threads,
-                     episode_length_s=options.episode_length_s, obs_history=obs_history)
+                     episode_length_s=options.episode_length_s, obs_history=obs_history, backend=backend)
 
 
 def make_declared_env(config, num_envs: int, seed: int, device: str = "cpu", *, task: str, **options):

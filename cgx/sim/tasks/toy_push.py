@@ -234,7 +234,7 @@ class ToyPushEnv:
                 "completion_time": e, "final_distance": e.clone(), "displacement": e.clone(), "max_tilt": e.clone()}
 
 
-_IGNORED_KWARGS = ("assets_root", "objects", "sim_threads")
+_IGNORED_KWARGS = ("assets_root", "objects", "sim_threads", "backend")
 
 
 def make_env(config: Any = None, num_envs: int = 64, seed: int = 0, device: str = "cpu", **kwargs: Any) -> ToyPushEnv:
