@@ -3,15 +3,12 @@ and actions give the same states (to float32's reach, below), reward groups and 
 and mass/friction randomisation reach the device; ``cgx run --backend warp`` trains into the store.
 
 How close is close (measured over 12 control steps, 4 envs, actions uniform in +-0.3, the spread
-of the cpu profile's initial policy): joint positions within 4e-4, velocities within 7e-3 (the
-wrist's position servos accelerate at ~3000 rad/s^2, so float32 rounding of the forces grows
-fast), reward groups within 7e-6. Most of the position gap is one contact: at some object yaws
-Warp's box-on-floor contact pushes less in the first substeps after a reset, so the object's
-vertical velocity differs by 2e-3 m/s for a few steps. At full-range random actions (+-1) the arm
-whips at 17 rad/s and velocities part by 0.1 rad/s within 12 steps.
-
-Warp compiles its kernels on first use (minutes on a CPU, cached on disk under ~/.cache/warp),
-so every test here keeps to 4 envs and a few control steps and the module builds each env once.
+of the cpu profile's initial policy): the states within 2e-6 (positions) and 4e-5 (velocities),
+reward groups within 7e-6. At full-range random actions (+-1) the arm whips at 17 rad/s, and the
+first contact that starts in a different substep (convex collisions in float32 against float64)
+parts the two by 0.03 rad/s within 12 steps. Right after a reset the object touches the floor at
+distance exactly 0, and whether its contacts engage in the first substep is rounding (cgx.sim.physics.warp):
+so these start with the object 1e-5 m into the floor.
 """
 
 from __future__ import annotations
@@ -58,15 +55,15 @@ def test_warp_steps_as_rollout(pairs, task):
     warp, ref = pairs[task]
     assert warp.physics.name == "warp" and ref.physics.name == "rollout"
     np.testing.assert_array_equal(warp.state, ref.state)  # the resets drew the same episodes
-    i = warp.info
-    qpos, qvel = slice(i.s_qpos, i.s_qvel), slice(i.s_qvel, i.s_qvel + i.nv)
+    if warp.kind == "free":  # the object 10 um into the floor: its contacts engage in both (module doc)
+        for env in (warp, ref):
+            env.state[:, warp.info.s_qpos + warp.info.obj_qpos[2]] -= 1e-5
     for a in _actions(warp, STEPS):
         ow, rw, dw, ew = warp.step(a)
         orf, rr, dr, er = ref.step(a)
-        assert np.abs(warp.state[:, qpos] - ref.state[:, qpos]).max() < 1e-3
-        assert np.abs(warp.state[:, qvel] - ref.state[:, qvel]).max() < 2e-2
+        assert np.abs(warp.state - ref.state).max() < 1e-4
         torch.testing.assert_close(ew["reward_groups"], er["reward_groups"], atol=1e-4, rtol=0)
-        torch.testing.assert_close(ow["policy"], orf["policy"], atol=2e-2, rtol=0)
+        torch.testing.assert_close(ow["policy"], orf["policy"], atol=1e-4, rtol=0)
         assert torch.equal(dw, dr)
         assert torch.equal(ew["episodes"]["outcome"], er["episodes"]["outcome"])
         assert np.array_equal(warp._contact_np, ref._contact_np)

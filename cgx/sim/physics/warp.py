@@ -16,6 +16,12 @@ The interface is :class:`cgx.sim.physics.Physics`: host (numpy, float64) ``state
 ``state_out`` and ``sens_out`` buffers. ``step`` copies the start states and controls to the device,
 runs the substeps there and copies the states and sensor data back, because the env's terms run on
 host numpy rows today; on a GPU those two copies a step are the price of that.
+
+Where the two backends part: a contact at distance exactly 0. Every reset puts the object on
+the floor, touching; whether its contacts engage in the first substep depends on rounding (native
+MuJoCo's float64 gives distances of +-1e-10 m, Warp's float32 +-1e-8 m), so right after a reset the
+object's vertical velocity may differ by ~2e-3 m/s between them for a few steps. From states clear
+of that (tests/sim/test_sim_warp.py lowers the object by 1e-5 m) they agree to float32's reach.
 """
 
 from __future__ import annotations
@@ -90,6 +96,27 @@ def _batched_difference(ref: dict, other: dict, m: mujoco.MjModel) -> set[str] |
     return diff
 
 
+def _substeps(g: "_Group", substeps: int) -> None:
+    """The device work of a control step: the start state in, then each substep's controls, step,
+    state and sensor data out (the graph a CUDA device replays)."""
+    sig = int(STATE_SPEC)
+    mjw.set_state(g.model, g.data, g.state, sig)
+    for k in range(substeps):
+        wp.copy(g.data.ctrl, g.ctrl[k])
+        mjw.step(g.model, g.data)
+        mjw.get_state(g.model, g.data, g.state_out[k], sig)
+        wp.copy(g.sens_out[k], g.data.sensordata)
+
+
+def _warm_up(g: "_Group", substeps: int) -> None:
+    """One control step from the model's own initial state, then the data reset: Warp loads (and
+    on first use compiles) a module when a kernel first runs, which would otherwise land in the
+    env's first steps and in whoever times them (and a CUDA graph cannot be recorded over it)."""
+    mjw.get_state(g.model, g.data, g.state, int(STATE_SPEC))
+    _substeps(g, substeps)
+    mjw.reset_data(g.model, g.data)
+
+
 def _enabled(m: mujoco.MjModel, flag: str) -> bool:
     return bool(m.opt.enableflags & int(getattr(mujoco.mjtEnableBit, flag)))
 
@@ -107,6 +134,7 @@ class _Group:
     state_out: wp.array  # (substeps, n, nstate)
     sens_out: wp.array  # (substeps, n, nsens)
     batched: tuple[str, ...]
+    graph: object = None  # the substeps as one CUDA graph (cuda devices), else launched one by one
 
 
 class WarpPhysics:
@@ -115,12 +143,16 @@ class WarpPhysics:
     Arguments as :class:`cgx.sim.physics.RolloutPhysics`'s, plus ``device`` (a Warp device:
     ``"cpu"``, ``"cuda"``, ``"cuda:1"``) and ``nconmax`` / ``njmax`` (contacts and constraint rows
     allocated per world; default :data:`NCONMAX` and 4 rows a contact plus two a dof).
+    ``cuda_graph`` (default: on for CUDA devices): the control step's launches (a few hundred a
+    substep) recorded once as a CUDA graph and replayed, as MuJoCo Warp's own benchmark does:
+    launching them from Python one by one costs more than the GPU's work at these sizes.
     """
 
     name = "warp"
 
     def __init__(self, base_models: list[mujoco.MjModel], env_variant: list[int], signatures: list,
-                 substeps: int, device: str = "cpu", nconmax: int | None = None, njmax: int | None = None):
+                 substeps: int, device: str = "cpu", nconmax: int | None = None, njmax: int | None = None,
+                 cuda_graph: bool | None = None):
         self.num_envs = N = len(env_variant)
         self.substeps = int(substeps)
         self.device = wp.get_device(device)
@@ -156,6 +188,13 @@ class WarpPhysics:
                 self.groups.append(self._group(base_models[v0], [fields(v) for v in env_variant[start:end]],
                                                start, end, tuple(sorted(batched)), nconmax, njmax))
                 start = end
+            graph = self.device.is_cuda if cuda_graph is None else bool(cuda_graph)
+            for g in self.groups:
+                _warm_up(g, self.substeps)
+                if graph:
+                    with wp.ScopedCapture() as capture:  # kernels loaded by the warm-up
+                        _substeps(g, self.substeps)
+                    g.graph = capture.graph
 
     def _group(self, mjm: mujoco.MjModel, world_fields: list[dict], start: int, end: int,
                batched: tuple[str, ...], nconmax, njmax) -> _Group:
@@ -173,18 +212,15 @@ class WarpPhysics:
     def step(self) -> None:
         """Every env through the substeps from ``state`` with ``ctrl``, into ``state_out`` and
         ``sens_out`` (the caller copies the last substep's state back)."""
-        sig = int(STATE_SPEC)
         with wp.ScopedDevice(self.device):
             for g in self.groups:
                 s, e = g.start, g.end
                 g.state.assign(self.state[s:e].astype(np.float32))
                 g.ctrl.assign(np.ascontiguousarray(self.ctrl[s:e].transpose(1, 0, 2), dtype=np.float32))
-                mjw.set_state(g.model, g.data, g.state, sig)
-                for k in range(self.substeps):
-                    wp.copy(g.data.ctrl, g.ctrl[k])
-                    mjw.step(g.model, g.data)
-                    mjw.get_state(g.model, g.data, g.state_out[k], sig)
-                    wp.copy(g.sens_out[k], g.data.sensordata)
+                if g.graph is not None:
+                    wp.capture_launch(g.graph)
+                else:
+                    _substeps(g, self.substeps)
                 self.state_out[s:e] = g.state_out.numpy().transpose(1, 0, 2)
                 self.sens_out[s:e] = g.sens_out.numpy().transpose(1, 0, 2)
 
