@@ -5,7 +5,8 @@ How a control step runs (``step``), and why it is fast on a CPU:
 1. The 10-D action is clipped and scaled to actuator controls (:func:`cgx.sim.robot.scale_actions`),
    written into a preallocated control buffer, the same control for every substep (4 by default;
    the task option ``substeps``).
-2. The physics backend (``cgx.sim.physics``) steps every env through the substeps. Backend
+2. The physics backend (``cgx.sim.physics``: ``rollout``, or ``warp`` on MuJoCo Warp) steps every
+   env through the substeps. Backend
    ``rollout``: one ``mujoco.rollout`` call per *structure group* on a reused thread pool, reading
    and writing preallocated numpy buffers (the env's ``state``, ``ctrl``, ``state_out``,
    ``sens_out`` are the backend's). Envs are laid out here so every group of structurally identical
@@ -14,9 +15,11 @@ How a control step runs (``step``), and why it is fast on a CPU:
    batched over all envs in numpy "rows" (each state component one contiguous row of N values),
    on views of the same buffers: at N = 256 an op costs ~0.4 us in numpy against ~1-3 us in torch,
    and the step makes a few hundred, so this is most of what the env adds to the physics. Torch
-   runs where numpy would round differently (tanh, exp, sqrt, cos/sin, sums of more than 3 terms):
-   the values are the same as the torch term functions' (tests/sim/test_sim_fast_path.py); the
-   torch (N, 3) attributes the term functions read are built from the rows on first access.
+   runs where numpy would round differently (tanh, exp, sqrt, cos/sin, sums of more than 3 terms),
+   so the values are the torch functions' the stored runs were trained on. The reward terms read
+   the rows through ``env.ops`` (cgx.sim.mdp.ops) and run on torch tensors unchanged; the torch
+   (N, 3) attributes (``goal_err``, ``ee_pos``, ...), for terms of one's own, are built from the
+   rows on first access.
 
 Contract (see cgx/sim/tasks/__init__.py): ``group_names``, ``set_group_weights``,
 ``extras["reward_groups"]`` (N, 3), ``extras["time_outs"]``, ``extras["log"]``, and
@@ -47,8 +50,9 @@ from cgx.sim import robot as R
 from cgx.sim import scene as S
 from cgx.sim.kinematics import rotate_about
 from cgx.sim.managers import checkpoint, derived, episodes, layout, observe, resets
+from cgx.sim.managers.rewards import RewardEvaluator
 from cgx.sim.managers.observe import POLICY_OBS_DIM
-from cgx.sim.mdp import rewards_fused
+from cgx.sim.mdp.ops import NUMPY
 from cgx.sim.tasks.spec import RewardTerm, TaskSpec
 
 __all__ = ["CgxVecEnv", "ObjectVariant", "POLICY_OBS_DIM", "RewardTerm", "TaskSpec"]
@@ -170,7 +174,8 @@ class CgxVecEnv(VecEnv):
         self._near_hi = (self.arm_range[:, 1] - margin).numpy()[:, None]
         self._group_members = [np.flatnonzero(self.term_groups.numpy() == g).tolist() for g in range(len(GROUP_NAMES))]
         self._term_scale_col = self._term_scale.numpy()[:, None]
-        self._rewards = rewards_fused.RewardEvaluator()
+        self._rewards = RewardEvaluator()
+        self.ops = NUMPY  # the array operations the terms use on this env's rows (cgx.sim.mdp.ops)
         self._world = np.zeros((3, 8, N))  # the 8 world-frame vectors of the observation (see _compute_obs)
         self._cache: dict[str, Any] = {}
         self._rows: dict[str, np.ndarray] = {}
@@ -223,7 +228,7 @@ class CgxVecEnv(VecEnv):
         self._update_derived(st)
 
         # rewards: term x weight x dt, summed per group in term order (what torch's (N, T) @ one-hot
-        # (T, 3) gave: tests/sim check it), all as (T, N) rows; the terms by their fused kernels
+        # (T, 3) gave: tests/sim check it), all as (T, N) rows
         terms = self._rewards.rows(self, self.reward_terms)
         if any_bad:
             terms[:, bad_np] = 0.0
@@ -243,7 +248,7 @@ class CgxVecEnv(VecEnv):
         log: dict[str, float] = {"Physics/resets": float(nbad)}
         # per-step mean hook-to-contact-target distance: whether exploration brings the hook to the object
         # (numpy's pairwise mean: within ~1e-16 relative of torch's, which costs a cold torch reduction)
-        log["Metrics/ee_target_distance"] = float(self._ee_target_distance().mean())
+        log["Metrics/ee_target_distance"] = float(self.ee_target_distance().mean())
         self.physics_resets_total += nbad
         finished_np = np.flatnonzero(dones_np & ~bad_np) if any_bad else np.flatnonzero(dones_np)
         extras["episodes"] = self._episode_records(torch.from_numpy(finished_np)) if finished_np.size else dict(self._empty_records)
@@ -323,11 +328,19 @@ class CgxVecEnv(VecEnv):
     def yaw_cs(self) -> tuple[torch.Tensor, torch.Tensor]:
         return torch.from_numpy(self._yaw_cs_np[0]), torch.from_numpy(self._yaw_cs_np[1])
 
-    def _goal_distance(self) -> np.ndarray:
+    # ------------------------------------------------------------------ what the terms read (cgx.sim.mdp)
+    rows = property(lambda self: self._rows, doc="this step's derived rows: (3, N) vectors, (N,) scalars (cgx.sim.managers.derived)")
+    buffers = property(lambda self: self._np, doc="the env's per-env buffers as numpy views: act, prev, raw (N, 10), goal_dist0, ...")
+    contact_row = property(lambda self: self._contact_np, doc="(N,) bool: base-object contact in this control step")
+
+    def goal_distance(self) -> np.ndarray:
+        """(N,) object-goal distance, once a step."""
         return derived.goal_distance(self)
 
-    def _ee_target_distance(self) -> np.ndarray:
+    def ee_target_distance(self) -> np.ndarray:
+        """(N,) hook-to-contact-target distance, once a step."""
         return derived.ee_target_distance(self)
+
 
     def joint_limit_fraction(self) -> torch.Tensor:
         """(N,) fraction of the 6 arm joints within 10 % of their range from a position limit."""

@@ -60,7 +60,7 @@ def test_contract_shapes_and_reward_groups(make):
     assert ex["reward_groups"].shape == (6, 3) and ex["time_outs"].dtype == torch.bool
     assert torch.allclose(rew, ex["reward_groups"][:, 0])
     # group sums are the weighted terms x dt
-    terms = torch.stack([t.func(env, **t.params) for t in env.reward_terms], 1)
+    terms = torch.from_numpy(np.stack([t.func(env, **t.params) for t in env.reward_terms], 1))
     want = torch.zeros(6, 3, dtype=torch.float64).index_add_(1, env.term_groups, terms * env.term_weights * 0.02)
     assert torch.allclose(ex["reward_groups"].double(), want.float().double(), atol=1e-5)
     assert ex["reward_groups"][:, 2].le(0).all()  # regularisation: penalties only

@@ -1,7 +1,7 @@
 """The env's fast paths give exactly what the reference functions give (not merely close values).
 
-- fused reward kernels (cgx.sim.mdp.rewards_fused) == the term functions, for every term and params
-  dict the tasks and the tuning options use, and unknown terms/params take the generic path;
+- the reward terms give the same values on the CPU env's numpy rows and on torch tensors, for every
+  params dict the tasks and the tuning options use; a term of one's own may return torch;
 - the numpy-rows kinematics (arm FK on row pairs, norms, quaternion products with a fixed factor,
   Rodrigues from precomputed parts) == the one-op-per-row / torch versions;
 - reset sampling (one generator call, batched trig) == the cgx.sim.mdp.events functions in turn;
@@ -10,14 +10,16 @@
 
 from __future__ import annotations
 
-import inspect
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 import torch
 
-from cgx.sim.mdp import events, outcomes, rewards, rewards_fused
+from cgx.sim.managers.rewards import RewardEvaluator, reward_terms
+from cgx.sim.mdp import events, outcomes, rewards
+from cgx.sim.mdp.ops import TORCH
 from cgx.sim.tasks.spec import RewardTerm
 
 # every params dict the tasks use (task files) plus the shorthands' (cgx.sim.tasks.spec.SHORTHANDS)
@@ -46,62 +48,63 @@ def _roll(env, steps, seed=0, scale=2.4):
         env.step(torch.rand(env.num_envs, 10, generator=g) * scale - scale / 2)
 
 
+def torch_view(env):
+    """The env as a device env presents itself to the terms: its rows and buffers as torch tensors,
+    the distances computed in torch, ``ops`` torch's."""
+    t = torch.from_numpy
+    rows = {k: t(np.ascontiguousarray(v)) for k, v in env.rows.items() if v is not None}
+    return SimpleNamespace(
+        ops=TORCH, rows=rows, buffers={k: t(env.buffers[k]) for k in ("act", "prev", "raw", "goal_dist0")},
+        contact_row=t(env.contact_row), kind=env.kind, terminate_on_contact=env.terminate_on_contact,
+        terminate_on_tipover=env.terminate_on_tipover, max_tilt_deg=env.max_tilt_deg,
+        goal_distance=lambda: rows["err"].T.contiguous().norm(dim=1),
+        ee_target_distance=lambda: (rows["ee"] - rows["target"]).T.contiguous().norm(dim=1))
+
+
 @pytest.mark.parametrize("task", ["box_push", "chair_transport", "dishwasher_open"])
-def test_fused_reward_kernels_equal_the_term_functions(make, task):
+def test_reward_terms_give_the_same_values_on_numpy_rows_and_torch_tensors(make, task):
+    """Each term is written once, against ``env.ops``: on the CPU env's numpy rows and on torch
+    tensors (what a device env holds) it gives the same numbers, for every params dict the tasks
+    and the tuning options use."""
     env = make(task, num_envs=6, seed=3, episode_length_s=0.3)  # resets happen within the roll
     terms = [RewardTerm(n, f, 1.0, "task", dict(p)) for n, f, p in VARIANTS]
-    assert all(rewards_fused.kernel_for(t) is not None for t in terms)  # all of them take the fast path
     for _ in range(6):
         _roll(env, 4)
-        got = rewards_fused.reward_terms(env, terms)
-        want = torch.stack([t.func(env, **t.params) for t in terms], dim=1)
-        assert torch.equal(got, want.to(torch.float64)), [t.name for t, ok in zip(terms, (got == want).all(0)) if not ok]
-    # the env's own reward path (its spec's terms) agrees with the term functions too
-    own = rewards_fused.RewardEvaluator().rows(env, env.reward_terms)
-    ref = torch.stack([t.func(env, **t.params) for t in env.reward_terms]).numpy()
-    assert np.array_equal(own, ref)
+        got = reward_terms(env, terms)
+        tv = torch_view(env)
+        want = torch.stack([t.func(tv, **t.params) for t in terms], dim=1).to(torch.float64)
+        assert torch.equal(got, want), [t.name for t, ok in zip(terms, (got == want).all(0)) if not ok]
+        assert got[:, [n == "action_limits" for n, _, _ in VARIANTS].index(True)].gt(0).any()  # not all zeros
 
 
-def test_kernel_defaults_match_the_term_functions():
-    for func, k in rewards_fused.KERNELS.items():
-        want = {n: p.default for n, p in inspect.signature(func).parameters.items() if n != "env"}
-        got = {n: p.default for n, p in inspect.signature(k.fn).parameters.items() if n not in ("env", "slot")}
-        assert got == want, func.__name__
-
-
-def test_unknown_terms_and_params_take_the_generic_path(make):
+def test_a_term_of_ones_own_may_return_torch(make):
     env = make("box_push", num_envs=4, seed=1)
     _roll(env, 3)
     calls = []
 
     def custom(env, k: float = 2.0):
         calls.append(k)
-        return env.obj_pos[:, 0] * k
+        return env.obj_pos[:, 0] * k  # the env's torch (N, 3) attributes
 
     terms = [RewardTerm("custom", custom, 1.0, "task", {"k": 3.0}),
-             RewardTerm("hook", rewards.hook_height, 1.0, "task", {"min_height": torch.tensor(0.2)}),  # tensor param
-             RewardTerm("rate", rewards.action_rate, 1.0, "task", {"dims": torch.arange(4)})]  # tensor index
-    assert [rewards_fused.kernel_for(t) for t in terms] == [None, None, None]
-    got = rewards_fused.reward_terms(env, terms)
-    want = torch.stack([t.func(env, **t.params) for t in terms], dim=1)
-    assert calls == [3.0, 3.0] and torch.equal(got, want)
+             RewardTerm("hook", rewards.hook_height, 1.0, "task", {"min_height": 0.2})]
+    got = reward_terms(env, terms)
+    assert calls == [3.0]
+    assert torch.equal(got[:, 0], env.obj_pos[:, 0] * 3.0)
+    assert np.array_equal(got[:, 1].numpy(), rewards.hook_height(env, min_height=0.2))
 
 
 def test_params_edited_on_a_live_env_are_followed(make):
-    """Tuning code may edit params after construction: the evaluator re-plans."""
+    """Tuning code may edit params after construction: every step calls the term with its params."""
     env = make("box_push", num_envs=4, seed=2)
     _roll(env, 3)
-    ev = rewards_fused.RewardEvaluator()
+    ev = RewardEvaluator()
     t = RewardTerm("v", rewards.object_velocity_to_goal, 1.0, "task", {"max_speed": 1.0})
     a = ev.rows(env, [t]).copy()  # (the evaluator reuses its buffer)
-    t.params["max_speed"] = torch.tensor(0.5)  # a value the kernel does not take: generic path
+    t.params["max_speed"] = 0.05
     b = ev.rows(env, [t]).copy()
-    assert ev._plan == [None]
-    t.params["max_speed"] = 0.5
-    c = ev.rows(env, [t]).copy()
-    assert ev._plan[0] is not None and np.array_equal(b, c)
-    assert np.array_equal(c[0], rewards.object_velocity_to_goal(env, max_speed=0.5).numpy())
-    assert np.array_equal(a[0], rewards.object_velocity_to_goal(env, max_speed=1.0).numpy())
+    assert np.array_equal(a[0], rewards.object_velocity_to_goal(env, max_speed=1.0))
+    assert np.array_equal(b[0], rewards.object_velocity_to_goal(env, max_speed=0.05)) and np.abs(b).max() <= 0.05
 
 
 def test_arm_fk_on_row_pairs_equals_one_op_per_row(sim_assets):

@@ -11,86 +11,126 @@ import torch
 
 from cgx.sim import robot as R
 from cgx.sim.mdp import events, outcomes, rewards, terminations
+from cgx.sim.mdp.ops import NUMPY, TORCH
 
 T = lambda *x: torch.tensor(x, dtype=torch.float64)  # noqa: E731
 
 
-def test_hook_height_formula_exact():
-    z = T(0.30, 0.15, 0.10, 0.0, -0.05)
-    env = SimpleNamespace(ee_pos=torch.stack([torch.zeros(5, dtype=torch.float64)] * 2 + [z], dim=1))
+class Rows(SimpleNamespace):
+    """A hand-made env as the reward terms read it (``rows`` (3, N) / (N,), ``buffers``,
+    ``contact_row``, the two distances, ``ops``), in numpy or, with ``torch_ops``, torch."""
+
+    def __init__(self, torch_ops: bool = False, **kw):
+        ops = TORCH if torch_ops else NUMPY
+        conv = (lambda x: torch.as_tensor(np.asarray(x))) if torch_ops else np.asarray  # noqa: E731
+        rows = {k: conv(v) for k, v in kw.pop("rows", {}).items()}
+        buffers = {k: conv(v) for k, v in kw.pop("buffers", {}).items()}
+        contact = kw.pop("contact_row", None)
+        super().__init__(ops=ops, rows=rows, buffers=buffers,
+                         contact_row=None if contact is None else conv(np.asarray(contact, dtype=bool)), **kw)
+
+    def goal_distance(self):
+        e = self.rows["err"]
+        return (e * e).sum(0) ** 0.5
+
+    def ee_target_distance(self):
+        d = self.rows["ee"] - self.rows["target"]
+        return (d * d).sum(0) ** 0.5
+
+
+def rows3(*vectors):
+    """(3, N) rows of N 3-vectors."""
+    return np.array(vectors, dtype=np.float64).T
+
+
+OPS = pytest.mark.parametrize("torch_ops", [False, True], ids=["numpy", "torch"])
+
+
+def A(x):
+    return np.asarray(x.numpy() if isinstance(x, torch.Tensor) else x, dtype=np.float64)
+
+
+@OPS
+def test_hook_height_formula_exact(torch_ops):
+    z = [0.30, 0.15, 0.10, 0.0, -0.05]
+    env = Rows(torch_ops, rows={"ee": np.stack([np.zeros(5), np.zeros(5), z])})
     out = rewards.hook_height(env, min_height=0.15)
-    want = T(0.0, 0.0, math.exp(0.05) - 1, math.exp(0.15) - 1, math.exp(0.20) - 1)
-    assert torch.allclose(out, want, atol=0, rtol=1e-15)
+    want = [0.0, 0.0, math.exp(0.05) - 1, math.exp(0.15) - 1, math.exp(0.20) - 1]
+    np.testing.assert_allclose(A(out), want, atol=0, rtol=1e-15)
 
 
-def test_object_velocity_to_goal_projects_and_clips():
-    err = T(2.0, 0.0, 0.0).repeat(4, 1)
-    vel = torch.stack([T(0.5, 0, 0), T(0, 1.0, 0), T(3.0, 0, 0), T(-0.5, 0.2, 0)])
-    out = rewards.object_velocity_to_goal(SimpleNamespace(goal_err=err, obj_vel=vel), max_speed=1.0)
-    assert torch.allclose(out, T(0.5, 0.0, 1.0, -0.5))
+@OPS
+def test_object_velocity_to_goal_projects_and_clips(torch_ops):
+    err = rows3(*[(2.0, 0.0, 0.0)] * 4)
+    vel = rows3((0.5, 0, 0), (0, 1.0, 0), (3.0, 0, 0), (-0.5, 0.2, 0))
+    env = Rows(torch_ops, rows={"err": err, "vel": vel})
+    np.testing.assert_allclose(A(rewards.object_velocity_to_goal(env, max_speed=1.0)), [0.5, 0.0, 1.0, -0.5])
     # min_speed=0: pushing away from the goal is not penalised (a tuning option)
-    out = rewards.object_velocity_to_goal(SimpleNamespace(goal_err=err, obj_vel=vel), max_speed=1.0, min_speed=0.0)
-    assert torch.allclose(out, T(0.5, 0.0, 1.0, 0.0))
+    np.testing.assert_allclose(A(rewards.object_velocity_to_goal(env, max_speed=1.0, min_speed=0.0)), [0.5, 0.0, 1.0, 0.0])
 
 
-def test_position_and_contact_tracking_kernels():
-    env = SimpleNamespace(goal_err=torch.stack([T(0, 0, 0), T(1.0, 0, 0), T(0, 2.0, 0)]))
-    assert torch.allclose(rewards.object_position_tracking(env, std=1.0), T(1.0, 1 - math.tanh(1.0), 1 - math.tanh(2.0)))
-    env = SimpleNamespace(ee_pos=torch.zeros(3, 3, dtype=torch.float64), target_pos=torch.stack([T(0, 0, 0), T(0.5, 0, 0), T(0, 0.6, 0.8)]))
-    out = rewards.ee_contact_tracking(env, std=0.5)
-    assert torch.allclose(out, T(1.0, math.exp(-1.0), math.exp(-2.0)))
+@OPS
+def test_position_and_contact_tracking_kernels(torch_ops):
+    env = Rows(torch_ops, rows={"err": rows3((0, 0, 0), (1.0, 0, 0), (0, 2.0, 0))})
+    np.testing.assert_allclose(A(rewards.object_position_tracking(env, std=1.0)), [1.0, 1 - math.tanh(1.0), 1 - math.tanh(2.0)])
+    env = Rows(torch_ops, rows={"ee": np.zeros((3, 3)), "target": rows3((0, 0, 0), (0.5, 0, 0), (0, 0.6, 0.8))})
+    out = A(rewards.ee_contact_tracking(env, std=0.5))
+    np.testing.assert_allclose(out, [1.0, math.exp(-1.0), math.exp(-2.0)])
     # the kernel still pays at arm's length (why it was chosen)
     assert out[2] > 0.1
-    mixed = rewards.ee_contact_tracking(env, std=0.5, sharp_std=0.1)
-    assert torch.allclose(mixed, T(1.0, 0.5 * math.exp(-1.0) + 0.5 * math.exp(-5.0), 0.5 * math.exp(-2.0) + 0.5 * math.exp(-10.0)))
+    mixed = A(rewards.ee_contact_tracking(env, std=0.5, sharp_std=0.1))
+    np.testing.assert_allclose(mixed, [1.0, 0.5 * math.exp(-1.0) + 0.5 * math.exp(-5.0), 0.5 * math.exp(-2.0) + 0.5 * math.exp(-10.0)])
 
 
 def test_sharp_contact_kernel_peaks_on_the_candidates_not_their_centre():
     """The actor does not see the sampled candidate, so it maximises the reward averaged over all of
     them. Eight candidates on a 0.3 m circle (a chair's legs and seat edges from above): the broad
     kernel alone pays best at the centre (empty space under the seat), the mixed one on a candidate."""
-    ang = torch.arange(8, dtype=torch.float64) * (math.pi / 4)
-    cands = torch.stack([0.3 * torch.cos(ang), 0.3 * torch.sin(ang), torch.full((8,), 0.3, dtype=torch.float64)], 1)
-    g = torch.linspace(-0.4, 0.4, 41, dtype=torch.float64)
-    grid = torch.stack(torch.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2)
+    ang = np.arange(8) * (math.pi / 4)
+    cands = np.stack([0.3 * np.cos(ang), 0.3 * np.sin(ang), np.full(8, 0.3)])  # (3, 8)
+    g = np.linspace(-0.4, 0.4, 41)
+    grid = np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2)
 
     def best(**kw):
-        pay = torch.stack([rewards.ee_contact_tracking(SimpleNamespace(ee_pos=torch.cat([xy, T(0.3)]).expand(8, 3), target_pos=cands), **kw).mean()
-                           for xy in grid])
-        x = grid[int(pay.argmax())]
-        return float((cands[:, :2] - x).norm(dim=1).min())  # distance from the best spot to the nearest candidate
+        pay = [rewards.ee_contact_tracking(Rows(rows={"ee": np.repeat(np.array([[xy[0]], [xy[1]], [0.3]]), 8, 1),
+                                                      "target": cands}), **kw).mean() for xy in grid]
+        x = grid[int(np.argmax(pay))]
+        return float(np.linalg.norm(cands[:2].T - x, axis=1).min())  # from the best spot to the nearest candidate
 
     assert best(std=0.5) > 0.25  # the centre
     assert best(std=0.5, sharp_std=0.1) < 0.02  # a candidate
 
-def test_relative_position_tracking_is_zero_until_the_object_moves():
-    err = torch.stack([T(1.5, 0, 0), T(1.0, 0, 0), T(0, 2.0, 0)])
-    env = SimpleNamespace(goal_err=err, goal_dist0=T(1.5, 1.5, 1.5))
-    out = rewards.object_position_tracking(env, std=1.0, relative=True)
-    assert torch.allclose(out, T(0.0, math.tanh(1.5) - math.tanh(1.0), math.tanh(1.5) - math.tanh(2.0)))
+
+@OPS
+def test_relative_position_tracking_is_zero_until_the_object_moves(torch_ops):
+    env = Rows(torch_ops, rows={"err": rows3((1.5, 0, 0), (1.0, 0, 0), (0, 2.0, 0))}, buffers={"goal_dist0": [1.5, 1.5, 1.5]})
+    out = A(rewards.object_position_tracking(env, std=1.0, relative=True))
+    np.testing.assert_allclose(out, [0.0, math.tanh(1.5) - math.tanh(1.0), math.tanh(1.5) - math.tanh(2.0)], atol=1e-15)
     # same slope in d as the absolute form: they differ by a per-episode constant
-    absolute = rewards.object_position_tracking(env, std=1.0)
-    assert torch.allclose(out - absolute, (torch.tanh(env.goal_dist0) - 1.0))
+    absolute = A(rewards.object_position_tracking(env, std=1.0))
+    np.testing.assert_allclose(out - absolute, np.tanh(1.5) - 1.0)
 
 
-def test_failure_termination_flags_collision_and_terminating_tipover():
-    env = SimpleNamespace(contact=torch.tensor([True, False, False]), obj_tilt=T(0.0, 40.0, 10.0), kind="free",
-                          terminate_on_tipover=True, terminate_on_contact=True, max_tilt_deg=35.0)
-    assert rewards.failure_termination(env).tolist() == [1.0, 1.0, 0.0]
+@OPS
+def test_failure_termination_flags_collision_and_terminating_tipover(torch_ops):
+    env = Rows(torch_ops, contact_row=[True, False, False], rows={"tilt": [0.0, 40.0, 10.0]}, kind="free",
+               terminate_on_tipover=True, terminate_on_contact=True, max_tilt_deg=35.0)
+    assert A(rewards.failure_termination(env)).tolist() == [1.0, 1.0, 0.0]
     env.terminate_on_tipover = False  # a tilt that does not end the episode is no failure
-    assert rewards.failure_termination(env).tolist() == [1.0, 0.0, 0.0]
+    assert A(rewards.failure_termination(env)).tolist() == [1.0, 0.0, 0.0]
     env.terminate_on_contact = False  # the base_contact termination off: a contact is no failure either
-    assert rewards.failure_termination(env).tolist() == [0.0, 0.0, 0.0]
-    assert rewards.base_contact(env).tolist() == [1.0, 0.0, 0.0]
+    assert A(rewards.failure_termination(env)).tolist() == [0.0, 0.0, 0.0]
+    assert A(rewards.base_contact(env)).tolist() == [1.0, 0.0, 0.0]
 
 
-def test_action_rate_and_limits():
-    a = torch.stack([T(*([0.5] * 10)), T(*([0.0] * 10))])
-    p = torch.zeros(2, 10, dtype=torch.float64)
-    env = SimpleNamespace(actions=a, prev_actions=p, raw_actions=torch.stack([T(*([1.5] + [0.0] * 9)), T(*([-2.0] * 2 + [0.9] * 8))]))
-    assert torch.allclose(rewards.action_rate(env, slice(0, 4)), T(4 * 0.25, 0.0))
-    assert torch.allclose(rewards.action_rate(env, slice(4, 10)), T(6 * 0.25, 0.0))
-    assert torch.allclose(rewards.action_limits(env), T(0.5, 2.0))
+@OPS
+def test_action_rate_and_limits(torch_ops):
+    a = np.stack([[0.5] * 10, [0.0] * 10])
+    raw = np.stack([[1.5] + [0.0] * 9, [-2.0] * 2 + [0.9] * 8])
+    env = Rows(torch_ops, buffers={"act": a, "prev": np.zeros((2, 10)), "raw": raw})
+    np.testing.assert_allclose(A(rewards.action_rate(env, slice(0, 4))), [4 * 0.25, 0.0])
+    np.testing.assert_allclose(A(rewards.action_rate(env, slice(4, 10))), [6 * 0.25, 0.0])
+    np.testing.assert_allclose(A(rewards.action_limits(env)), [0.5, 2.0])
 
 
 def test_terminations():

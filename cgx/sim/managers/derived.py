@@ -29,7 +29,7 @@ def update(env, st: np.ndarray | None = None, with_ee: bool = True) -> None:
     contiguous row) into ``env._rows``: at N = 256 a numpy op costs ~0.4 us, a torch op
     ~1-2.5 us, a torch advanced index ~8 us and a batched 3x3 matmul ~14 us. The torch (N, 3)
     attributes the term functions read (``obj_pos``, ``goal_err``, ``ee_pos``, ...) are built
-    from these rows on first access in a step (see ``_derived``), so the fused hot path never
+    from these rows on first access in a step (see ``_derived``), so the hot path never
     pays for them.
     """
     st = np.ascontiguousarray(env.state.T) if st is None else st
@@ -114,7 +114,7 @@ def derive(env, st: np.ndarray, idn: np.ndarray | None, with_ee: bool) -> tuple[
 
 
 def goal_distance(env) -> np.ndarray:
-    """(N,) the values of ``goal_err.norm(dim=1)``, once a step (the fused rewards share it)."""
+    """(N,) the values of ``goal_err.norm(dim=1)``, once a step (several reward terms share it)."""
     d = env._cache.get("goal_distance")
     if d is None:
         d = env._cache["goal_distance"] = norm_rows(env._rows["err"])
