@@ -18,18 +18,18 @@ def _applies(name: str, collided: bool, tipped: bool, in_goal: bool, moved: bool
 
 def test_classify_follows_the_declared_precedence():
     """Every combination of the four conditions gets the first outcome of OUTCOME_PRECEDENCE that
-    applies, in both the torch and the numpy classifier."""
+    applies, on numpy arrays and on torch tensors."""
     combos = list(itertools.product([False, True], repeat=4))
     collided = np.array([c[0] for c in combos])
     tipped = np.array([c[1] for c in combos])
     distance = np.array([0.1 if c[2] else 1.0 for c in combos])
     displacement = np.array([0.5 if c[3] else 0.05 for c in combos])
     want = [contracts.OUTCOMES.index(next(o for o in contracts.OUTCOME_PRECEDENCE if _applies(o, *c))) for c in combos]
-    got_np = outcomes.classify_np(distance, collided, tipped, displacement)
+    got_np = outcomes.classify(distance, collided, tipped, displacement)
     got_t = outcomes.classify(torch.as_tensor(distance), torch.as_tensor(collided), torch.as_tensor(tipped),
                               torch.as_tensor(displacement))
-    assert got_np.tolist() == want
-    assert got_t.tolist() == want
+    assert isinstance(got_np, np.ndarray) and got_np.dtype == np.int64 and got_np.tolist() == want
+    assert isinstance(got_t, torch.Tensor) and got_t.dtype == torch.int64 and got_t.tolist() == want
 
 
 def test_precedence_names_every_outcome_once():

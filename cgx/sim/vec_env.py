@@ -240,7 +240,7 @@ class CgxVecEnv(VecEnv):
                 groups[g] += scaled[k]
         groups32 = torch.from_numpy(np.ascontiguousarray(groups.T, dtype=np.float32))  # (N, 3), as groups.float()
 
-        dones_np, time_outs_np = episodes.track(self, contact, bad_np, ep_len)
+        dones_np, time_outs_np = episodes.track(self, bad_np, ep_len)
         time_outs = torch.from_numpy(time_outs_np)
 
         extras: dict[str, Any] = {"reward_groups": groups32, "time_outs": time_outs}
@@ -332,6 +332,7 @@ class CgxVecEnv(VecEnv):
     rows = property(lambda self: self._rows, doc="this step's derived rows: (3, N) vectors, (N,) scalars (cgx.sim.managers.derived)")
     buffers = property(lambda self: self._np, doc="the env's per-env buffers as numpy views: act, prev, raw (N, 10), goal_dist0, ...")
     contact_row = property(lambda self: self._contact_np, doc="(N,) bool: base-object contact in this control step")
+    episode_length_row = property(lambda self: self.episode_length_buf.numpy(), doc="(N,) control steps of each env's episode")
 
     def goal_distance(self) -> np.ndarray:
         """(N,) object-goal distance, once a step."""

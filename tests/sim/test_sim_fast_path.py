@@ -5,7 +5,7 @@
 - the numpy-rows kinematics (arm FK on row pairs, norms, quaternion products with a fixed factor,
   Rodrigues from precomputed parts) == the one-op-per-row / torch versions;
 - reset sampling (one generator call, batched trig) == the cgx.sim.mdp.events functions in turn;
-- the numpy outcome classification == outcomes.classify.
+- the outcome classification alike on numpy arrays and torch tensors.
 """
 
 from __future__ import annotations
@@ -219,12 +219,12 @@ def test_reset_samples_exactly_what_the_events_functions_draw(make, task, behind
     assert torch.equal(env.gen.get_state(), gen.get_state())  # and it drew no more and no fewer numbers
 
 
-def test_numpy_outcomes_equal_the_torch_classification():
+def test_outcomes_classify_numpy_and_torch_alike():
     rng = np.random.default_rng(0)
     final, disp = rng.uniform(0, 0.5, 400), rng.uniform(0, 0.5, 400)
     col, tip = rng.random(400) < 0.2, rng.random(400) < 0.2
     want = outcomes.classify(torch.from_numpy(final), torch.from_numpy(col), torch.from_numpy(tip), torch.from_numpy(disp))
-    assert np.array_equal(outcomes.classify_np(final, col, tip, disp), want.numpy())
+    assert np.array_equal(outcomes.classify(final, col, tip, disp), want.numpy())
     assert set(want.tolist()) == set(range(5))
 
 

@@ -133,12 +133,13 @@ def test_action_rate_and_limits(torch_ops):
     np.testing.assert_allclose(A(rewards.action_limits(env)), [0.5, 2.0])
 
 
-def test_terminations():
-    env = SimpleNamespace(contact=torch.tensor([True, False]), obj_tilt=T(36.0, 34.0),
-                          episode_length_buf=torch.tensor([10, 9]), max_episode_length=10)
-    assert terminations.base_object_contact(env).tolist() == [True, False]
-    assert terminations.object_tipped(env, 35.0).tolist() == [True, False]
-    assert terminations.time_out(env).tolist() == [True, False]
+@OPS
+def test_terminations(torch_ops):
+    env = Rows(torch_ops, contact_row=[True, False], rows={"tilt": [36.0, 34.0]}, max_episode_length=10)
+    env.episode_length_row = Rows(torch_ops, rows={"n": [10, 9]}).rows["n"]
+    assert A(terminations.base_object_contact(env)).tolist() == [1.0, 0.0]
+    assert A(terminations.object_tipped(env, 35.0)).tolist() == [1.0, 0.0]
+    assert A(terminations.time_out(env)).tolist() == [1.0, 0.0]
 
 
 def test_outcome_precedence():

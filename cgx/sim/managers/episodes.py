@@ -20,7 +20,7 @@ def episode_records(env, ids: torch.Tensor) -> dict[str, torch.Tensor]:
     final = norm_rows(r["err"][:, idn])
     disp = r["pos"][:, idn] - nb["obj_start"][idn].T
     disp = norm_rows(disp[:2] if env.kind == "free" else disp)
-    oc = outcomes.classify_np(final, nb["collided"][idn], nb["tipped"][idn], disp, env.success_radius,
+    oc = outcomes.classify(final, nb["collided"][idn], nb["tipped"][idn], disp, env.success_radius,
                               env.min_displacement)
     rec = {
         "env_ids": ids.clone(), "outcome": torch.from_numpy(oc), "success": torch.from_numpy(oc == outcomes.SUCCESS),
@@ -37,7 +37,7 @@ def episode_records(env, ids: torch.Tensor) -> dict[str, torch.Tensor]:
     return rec
 
 
-def track(env, contact: np.ndarray, bad: np.ndarray, ep_len: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def track(env, bad: np.ndarray, ep_len: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """This step's episode statistics (max tilt, first goal entry, arm joints near a limit, the
     collision and tipover flags the outcome reads) and its terminations: (dones, time_outs) as
     numpy bools. ``bad``: envs whose physics failed this step (reset, never an episode end)."""
@@ -57,16 +57,17 @@ def track(env, contact: np.ndarray, bad: np.ndarray, ep_len: np.ndarray) -> tupl
         nb["near_limit_steps"] += near.any(axis=0)
     if env.kind == "door":
         np.maximum(nb["door_max"], r["door_q"], out=nb["door_max"])
-    # the termination terms of cgx.sim.mdp.terminations (base_object_contact, object_tipped,
-    # time_out), evaluated on the numpy rows
-    tipover = tilt > env.max_tilt_deg if env.kind == "free" else np.zeros_like(contact)
+    # the task's terminations (cgx.sim.mdp.terminations); contact and tipover are recorded for the
+    # outcome whether or not they end the episode
+    contact = terminations.base_object_contact(env)
+    tipover = terminations.object_tipped(env, env.max_tilt_deg) if env.kind == "free" else np.zeros_like(contact)
     nb["collided"] |= contact
     nb["tipped"] |= tipover
     terminated = contact.copy() if env.terminate_on_contact else np.zeros_like(contact)
     if env.terminate_on_tipover:
         terminated |= tipover
     terminated &= ~bad
-    time_outs_np = terminations.truncated(ep_len >= env.max_episode_length, terminated, bad)
+    time_outs_np = terminations.truncated(terminations.time_out(env), terminated, bad)
     dones_np = terminated | time_outs_np
     return dones_np, time_outs_np
 

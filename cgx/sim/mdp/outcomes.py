@@ -15,29 +15,16 @@
 
 from __future__ import annotations
 
-import numpy as np
-import torch
-
 from cgx.contracts import COLLISION, MISSED_CONTACT, SUCCESS, TIMEOUT, TIPOVER
 
-__all__ = ["SUCCESS", "COLLISION", "TIPOVER", "MISSED_CONTACT", "TIMEOUT", "classify", "classify_np"]
+__all__ = ["SUCCESS", "COLLISION", "TIPOVER", "MISSED_CONTACT", "TIMEOUT", "classify"]
 
 
-def classify(final_distance: torch.Tensor, collided: torch.Tensor, tipped: torch.Tensor, displacement: torch.Tensor,
-             success_radius: float = 0.2, min_displacement: float = 0.2) -> torch.Tensor:
-    """(E,) outcome indices into OUTCOMES for E finished episodes."""
-    out = torch.full(final_distance.shape, TIMEOUT, dtype=torch.long, device=final_distance.device)
-    out = torch.where(displacement < min_displacement, torch.full_like(out, MISSED_CONTACT), out)
-    out = torch.where(final_distance < success_radius, torch.full_like(out, SUCCESS), out)
-    out = torch.where(tipped, torch.full_like(out, TIPOVER), out)
-    out = torch.where(collided, torch.full_like(out, COLLISION), out)
-    return out
-
-
-def classify_np(final_distance: np.ndarray, collided: np.ndarray, tipped: np.ndarray, displacement: np.ndarray,
-                success_radius: float = 0.2, min_displacement: float = 0.2) -> np.ndarray:
-    """:func:`classify` on numpy arrays (the env's bookkeeping is numpy; a test checks they agree)."""
-    out = np.full(final_distance.shape, TIMEOUT, dtype=np.int64)
+def classify(final_distance, collided, tipped, displacement, success_radius: float = 0.2,
+             min_displacement: float = 0.2):
+    """(E,) int64 outcome indices into OUTCOMES for E finished episodes: numpy arrays in, numpy out
+    (the CPU env's bookkeeping), torch tensors in, torch out (a device env's), the same rules."""
+    out = (final_distance < 0) * 0 + TIMEOUT  # int64 of the inputs' kind (and device)
     out[displacement < min_displacement] = MISSED_CONTACT
     out[final_distance < success_radius] = SUCCESS
     out[tipped] = TIPOVER
