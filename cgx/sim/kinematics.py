@@ -31,13 +31,6 @@ def quat_to_mat(q: torch.Tensor) -> torch.Tensor:
     return r.reshape(*q.shape[:-1], 3, 3)
 
 
-def world_to_base(v: torch.Tensor, yaw: torch.Tensor, cs: tuple[torch.Tensor, torch.Tensor] | None = None) -> torch.Tensor:
-    """Rotate world-frame vectors (N, 3) into the (yaw-only) base frame (``cs``: cached cos/sin of yaw)."""
-    c, s = cs if cs is not None else (torch.cos(yaw), torch.sin(yaw))
-    x, y = v[:, 0], v[:, 1]
-    return torch.stack([c * x + s * y, -s * x + c * y, v[:, 2]], dim=1)
-
-
 def tilt_deg(quat: torch.Tensor) -> torch.Tensor:
     """Angle (deg) between a body's z axis and world z, from its quaternion (N, 4)."""
     w, x, y, _ = quat.unbind(-1)
@@ -58,14 +51,6 @@ def rotate_about(axis: torch.Tensor, angle: torch.Tensor, v: torch.Tensor) -> to
     c, s = torch.cos(angle)[:, None], torch.sin(angle)[:, None]
     kv = (axis * v).sum(dim=1, keepdim=True)
     return v * c + torch.linalg.cross(axis, v, dim=1) * s + axis * kv * (1 - c)
-
-
-def quat_axes_xy(q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """First two columns (body x and y axes in world) of the rotation of quaternions q (N, 4)."""
-    w, x, y, z = q.unbind(-1)
-    c0 = torch.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)], dim=1)
-    c1 = torch.stack([2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x)], dim=1)
-    return c0, c1
 
 
 class ArmFK:
@@ -159,27 +144,6 @@ def tilt_deg_rows(q: np.ndarray, qq: np.ndarray | None = None) -> np.ndarray:
     n = qq.sum(axis=0)
     zz = 1.0 - 2.0 * (qq[1] + qq[2]) / np.maximum(n, 1e-12)
     return np.degrees(np.arccos(np.minimum(np.maximum(zz, -1.0), 1.0)))
-
-
-def quat_axes_rows(q: np.ndarray, c0: np.ndarray | None = None, c1: np.ndarray | None = None,
-                   qq: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Body x and y axes in world (each (3, N)) from quaternions (4, N); into ``c0``/``c1`` if given
-    (``qq``: q * q if known)."""
-    w, x, y, z = q
-    c0 = np.empty((3,) + w.shape) if c0 is None else c0
-    c1 = np.empty((3,) + w.shape) if c1 is None else c1
-    if qq is None:
-        xx, yy, zz = x * x, y * y, z * z
-    else:
-        xx, yy, zz = qq[1], qq[2], qq[3]
-    xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
-    c0[0] = 1 - 2 * (yy + zz)
-    c0[1] = 2 * (xy + wz)
-    c0[2] = 2 * (xz - wy)
-    c1[0] = 2 * (xy - wz)
-    c1[1] = 1 - 2 * (xx + zz)
-    c1[2] = 2 * (yz + wx)
-    return c0, c1
 
 
 def rotate_about_rows(k: np.ndarray, angle: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -108,7 +108,7 @@ class CgxVecEnv(VecEnv):
         self.min_displacement = float(spec.outcome_rules["min_displacement"])
         self.record_joint_limits = bool(spec.outcome_rules["joint_limit_fraction"])
         self.obs_groups = {"policy": spec.observation_group("policy"), "critic": spec.observation_group("critic")}
-        self._obs_fused = observe.is_fused(self.obs_groups["policy"], self.obs_groups["critic"])
+        self._obs_layout: observe.Layout | None = None  # made at the first observation (cgx.sim.managers.observe)
         self.max_episode_length = int(round(self.episode_length_s / self.dt))
         self.gen = torch.Generator().manual_seed(int(seed))
         N = self.num_envs
@@ -176,7 +176,6 @@ class CgxVecEnv(VecEnv):
         self._term_scale_col = self._term_scale.numpy()[:, None]
         self._rewards = RewardEvaluator()
         self.ops = NUMPY  # the array operations the terms use on this env's rows (cgx.sim.mdp.ops)
-        self._world = np.zeros((3, 8, N))  # the 8 world-frame vectors of the observation (see _compute_obs)
         self._cache: dict[str, Any] = {}
         self._rows: dict[str, np.ndarray] = {}
         self.group_weights = torch.tensor(DEFAULT_GROUP_WEIGHTS, dtype=torch.float32)
@@ -332,6 +331,9 @@ class CgxVecEnv(VecEnv):
     rows = property(lambda self: self._rows, doc="this step's derived rows: (3, N) vectors, (N,) scalars (cgx.sim.managers.derived)")
     buffers = property(lambda self: self._np, doc="the env's per-env buffers as numpy views: act, prev, raw (N, 10), goal_dist0, ...")
     contact_row = property(lambda self: self._contact_np, doc="(N,) bool: base-object contact in this control step")
+    yaw_cs_rows = property(lambda self: self._yaw_cs_np, doc="(cos, sin) of the base yaw, (N,) each")
+    arm_q_default_col = property(lambda self: self._arm_q_default_col, doc="(6, 1) the arm's default joint positions")
+    gravity_col = property(lambda self: self._gravity_col, doc="(3, 1) gravity's direction in the base frame")
     episode_length_row = property(lambda self: self.episode_length_buf.numpy(), doc="(N,) control steps of each env's episode")
 
     def goal_distance(self) -> np.ndarray:
@@ -359,8 +361,6 @@ class CgxVecEnv(VecEnv):
     def _final_obs(self, ids: np.ndarray) -> dict[str, torch.Tensor]:
         return observe.final_obs(self, ids)
 
-    def _compute_obs_terms(self, groups: dict[str, tuple] | None = None) -> TensorDict:
-        return observe.compute_obs_terms(self, groups)
 
 
     # ------------------------------------------------------------------ episodes and resets

@@ -365,14 +365,28 @@ def test_dishwasher_records_the_largest_door_angle_of_the_episode(make):
 
 
 @pytest.mark.parametrize("task", ["chair_transport", "dishwasher_open"])
-def test_fused_observations_equal_the_term_functions(make, task):
+def test_observations_are_the_state_in_the_base_frame(make, task):
+    """The observation groups against the env's torch attributes, rotated by the base yaw here."""
     env = make(task, num_envs=4, seed=2)
     g = torch.Generator().manual_seed(5)
     for _ in range(15):
-        env.step(torch.rand(4, 10, generator=g) * 2 - 1)
-    fused, ref = env._compute_obs(), env._compute_obs_terms()
-    assert torch.allclose(fused["policy"], ref["policy"], atol=1e-6)
-    assert torch.allclose(fused["critic"], ref["critic"], atol=1e-6)
+        obs, *_ = env.step(torch.rand(4, 10, generator=g) * 2 - 1)
+    c, s = torch.cos(env.base_yaw), torch.sin(env.base_yaw)
+
+    def base(v):
+        return torch.stack([c * v[:, 0] + s * v[:, 1], c * v[:, 1] - s * v[:, 0], v[:, 2]], 1)
+
+    pol, cri = obs["policy"].double(), obs["critic"].double()
+    assert pol.shape == (4, 42) and cri.shape == (4, 53) and torch.equal(obs["policy"], obs["critic"][:, :42])
+    close = lambda a, b: torch.testing.assert_close(a, b.double(), atol=2e-6, rtol=1e-6)  # noqa: E731  (float32)
+    close(pol[:, 0:6], env.arm_q - env.arm_q_default)
+    close(pol[:, 15:18], base(env.base_lin_vel))
+    close(pol[:, 20:30], env.actions)
+    close(pol[:, 30:33], base(env.obj_pos - env.base_pos))
+    close(pol[:, 39:42], base(env.goal_err))
+    close(cri[:, 42:45], base(env.obj_vel))
+    close(cri[:, 48:51], base(env.target_pos - env.base_pos))
+    close(cri[:, 51:53], torch.stack([env.obj_mass, env.obj_friction], 1))
 
 
 def test_arm_kinematics_match_mujoco(sim_assets):

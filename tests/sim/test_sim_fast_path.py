@@ -18,7 +18,7 @@ import pytest
 import torch
 
 from cgx.sim.managers.rewards import RewardEvaluator, reward_terms
-from cgx.sim.mdp import events, outcomes, rewards
+from cgx.sim.mdp import events, observations, outcomes, rewards
 from cgx.sim.mdp.ops import TORCH
 from cgx.sim.tasks.spec import RewardTerm
 
@@ -158,7 +158,10 @@ def test_rows_kinematics_helpers_are_exact():
         assert np.array_equal(K.quat_rotate_rows(q[:, None], two)[:, 1], K.quat_rotate_rows(q, v))
         qq = q * q
         assert np.array_equal(K.tilt_deg_rows(q, qq), K.tilt_deg_rows(q))
-        assert all(np.array_equal(x, y) for x, y in zip(K.quat_axes_rows(q, qq=qq), K.quat_axes_rows(q)))
+        yaw0 = (np.ones(q.shape[1]), np.zeros(q.shape[1]))
+        with_qq = observations.object_orientation(SimpleNamespace(rows={"quat": q, "qq": qq}, yaw_cs_rows=yaw0))
+        without = observations.object_orientation(SimpleNamespace(rows={"quat": q, "qq": None}, yaw_cs_rows=yaw0))
+        assert all(np.array_equal(x, y) for x, y in zip(with_qq, without))
 
 
 def _reference_reset(env, n, gen):

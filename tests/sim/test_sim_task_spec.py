@@ -187,14 +187,14 @@ def test_an_observation_term_switched_off_leaves_its_group_and_the_env_still_run
     c.tasks["box_push"].observations = {"policy": {"object_orientation": {"enabled": False}}}
     env = make_env("box_push", c, 6, 0, assets_root=root, obs_history=2)
     plain = make_env("box_push", cfg, 6, 0, assets_root=root)
-    assert env.policy_obs_dim == 36 and plain.policy_obs_dim == 42 and not env._obs_fused and plain._obs_fused
+    assert env.policy_obs_dim == 36 and plain.policy_obs_dim == 42
     g = torch.Generator().manual_seed(0)
     for _ in range(3):
         obs, *_ = env.step(torch.rand(6, 10, generator=g) * 2 - 1)
     assert obs["policy"].shape == (6, 72) and obs["critic"].shape == (6, 53)
-    want = env._compute_obs_terms({"policy": tuple(f for f in O.POLICY if f is not O.object_orientation)})["policy"]
-    assert torch.equal(obs["policy"][:, :36], want)
-    assert torch.equal(plain._compute_obs()["critic"], plain._compute_obs_terms()["critic"])  # the fused groups
+    crit = obs["critic"]  # the orientation (rows 33-38) is the critic's only
+    assert torch.equal(obs["policy"][:, :36], torch.cat([crit[:, :33], crit[:, 39:42]], 1))
+    assert [f.__name__ for f in env.obs_groups["policy"]] == [f.__name__ for f in O.POLICY if f is not O.object_orientation]
     state = env.state_dict()
     env.step(torch.zeros(6, 10))
     env.load_state_dict(state)

@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from cgx.sim import robot as R
-from cgx.sim.mdp import events, outcomes, rewards, terminations
+from cgx.sim.mdp import events, observations, outcomes, rewards, terminations
 from cgx.sim.mdp.ops import NUMPY, TORCH
 
 T = lambda *x: torch.tensor(x, dtype=torch.float64)  # noqa: E731
@@ -219,6 +219,11 @@ def test_numpy_action_scaling_matches_torch():
     assert np.allclose(got, want.numpy(), atol=1e-12)
 
 
+def _orientation_env(q, qq=None):
+    n = q.shape[1]
+    return SimpleNamespace(rows={"quat": q, "qq": qq}, yaw_cs_rows=(np.ones(n), np.zeros(n)))
+
+
 def test_torch_and_numpy_rows_kinematics_agree():
     from cgx.sim import kinematics as K
 
@@ -229,8 +234,8 @@ def test_torch_and_numpy_rows_kinematics_agree():
     ref = (rot @ v[:, :, None])[:, :, 0]
     assert torch.allclose(K.quat_rotate(q, v), ref, atol=1e-12)
     assert np.allclose(K.quat_rotate_rows(q.numpy().T, v.numpy().T).T, ref.numpy(), atol=1e-12)
-    c0, c1 = K.quat_axes_rows(q.numpy().T)
-    assert np.allclose(c0.T, rot[:, :, 0].numpy()) and np.allclose(c1.T, rot[:, :, 1].numpy())
+    axes = np.array(observations.object_orientation(_orientation_env(q.numpy().T)))  # yaw 0: world = base
+    assert np.allclose(axes[:3].T, rot[:, :, 0].numpy()) and np.allclose(axes[3:].T, rot[:, :, 1].numpy())
     tilt = torch.rad2deg(torch.arccos(rot[:, 2, 2].clamp(-1, 1)))
     assert torch.allclose(K.tilt_deg(q), tilt, atol=1e-6) and np.allclose(K.tilt_deg_rows(q.numpy().T), tilt.numpy(), atol=1e-6)
     k = torch.nn.functional.normalize(torch.randn(40, 3, generator=g, dtype=torch.float64), dim=1)

@@ -86,4 +86,3 @@ def constants(env, objects: list, params: R.RobotParams, base_models: list) -> N
     env._arm_q_default_col = np.asarray(params.default_arm, dtype=float)[:, None]
     env._arm_q_default_np = env.arm_q_default.numpy()
     env._arm_lo_np, env._arm_hi_np = env.arm_range[:, 0].numpy(), env.arm_range[:, 1].numpy()
-    env._obs_buf = np.zeros((53, N))

@@ -1,61 +1,73 @@
-"""Observations: the policy and critic groups of cgx.sim.mdp.observations, fused, and the
-policy's frame history.
+"""Observations: the task's observation groups, each its terms (cgx.sim.mdp.observations) in
+order, written into one (rows, N) buffer once a step, and the policy's frame history.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import torch
 from tensordict import TensorDict
 
-from cgx.sim.kinematics import quat_axes_rows
-from cgx.sim.mdp import observations
-
-POLICY_OBS_DIM = 42  # one frame of the policy group (observations.POLICY); the critic group adds 11
+POLICY_OBS_DIM = 42  # one frame of the default policy group (observations.POLICY); the critic group adds 11
 
 
-def is_fused(policy: tuple, critic: tuple) -> bool:
-    """Whether groups of these term functions are the ones :func:`compute_obs` fuses."""
-    return policy == observations.POLICY and critic == observations.POLICY + observations.CRITIC_EXTRA
+@dataclass
+class Layout:
+    """Where each distinct term of the groups writes in the buffer, and each group's rows (a slice
+    where they are contiguous: the default policy group is the first 42 of the critic's 53, a view)."""
+
+    terms: list  # (func, slice)
+    groups: dict  # group -> slice or index tensor of rows
+    rows: int
+
+
+def layout(env) -> Layout:
+    """The layout of ``env.obs_groups``, from one evaluation of each term on the env's rows."""
+    at, terms, where = 0, [], {}
+    for funcs in env.obs_groups.values():
+        for f in funcs:
+            if f not in where:
+                d = len(_rows_of(f(env), env.num_envs))
+                where[f] = slice(at, at + d)
+                terms.append((f, where[f]))
+                at += d
+    groups = {}
+    for g, funcs in env.obs_groups.items():
+        idx = np.concatenate([np.arange(where[f].start, where[f].stop) for f in funcs])
+        contiguous = bool((np.diff(idx) == 1).all())
+        groups[g] = slice(int(idx[0]), int(idx[-1]) + 1) if contiguous else torch.from_numpy(idx)
+    return Layout(terms, groups, at)
+
+
+def _rows_of(v, n: int) -> list:
+    """A term's value as a list of rows: a list of rows, a (d, N) or (d, 1) array, or a torch
+    (N, d) tensor (a term written against the env's torch attributes)."""
+    if isinstance(v, torch.Tensor):
+        return list(v.detach().cpu().numpy().T)
+    if isinstance(v, np.ndarray):
+        return list(v) if v.ndim == 2 else [v]
+    return list(v)
 
 
 def compute_obs(env) -> TensorDict:
-    """The policy and critic groups of the env's task spec.
-
-    The task files' groups (``observations.POLICY``; the critic's adds ``CRITIC_EXTRA``) are fused:
-    equal to concatenating the terms one by one (a test checks it), computed in numpy rows into one
-    preallocated (53, N) buffer, the 8 world-frame vectors turned into the base frame together.
-    Other groups (a term switched off) are the concatenation of their terms (:func:`compute_obs_terms`).
-    """
-    if not env._obs_fused:
-        return compute_obs_terms(env)
-    r, buf, w = env._rows, env._obs_buf, env._world
-    c, s = env._yaw_cs_np
-    base = r["base"]
-    w[:, 0] = r["blv"]
-    np.subtract(r["pos"], base, out=w[:, 1])
-    quat_axes_rows(r["quat"], w[:, 2], w[:, 3], r["qq"])
-    w[:, 4] = r["err"]
-    w[:, 5] = r["vel"]
-    w[:, 6] = r["ang"]
-    np.subtract(r["target"], base, out=w[:, 7])
-    bx = c * w[0] + s * w[1]  # (8, N): world -> base frame, x
-    by = c * w[1] - s * w[0]
-    buf[0:6] = r["q"] - env._arm_q_default_col
-    buf[6:12] = r["dq"]
-    buf[12:15] = env._gravity_col
-    buf[15], buf[16], buf[17] = bx[0], by[0], w[2, 0]
-    buf[18] = r["yaw_rate"]
-    buf[19] = base[2]
-    buf[20:30] = env._np["act"].T
-    vec = buf[30:51].reshape(7, 3, -1)  # rows 30..50: 7 vectors x (x, y, z)
-    vec[:, 0] = bx[1:]
-    vec[:, 1] = by[1:]
-    vec[:, 2] = w[2, 1:]
-    buf[51] = env._np["obj_mass"]
-    buf[52] = env._np["obj_friction"]
+    """The observation groups of the env's task spec: each term's rows written into the env's
+    (rows, N) buffer, then one float32 copy (N, rows) that every group is a view (or a gather) of."""
+    lay = env._obs_layout
+    if lay is None:
+        lay = env._obs_layout = layout(env)
+        env._obs_buf = np.zeros((lay.rows, env.num_envs))
+    buf = env._obs_buf
+    for f, sl in lay.terms:
+        v = f(env)
+        if isinstance(v, np.ndarray) and v.ndim == 2:
+            buf[sl] = v
+        else:
+            for i, row in enumerate(_rows_of(v, env.num_envs)):
+                buf[sl.start + i] = row
     out = torch.from_numpy(buf.T.astype(np.float32))
-    return TensorDict({"policy": out[:, :POLICY_OBS_DIM], "critic": out}, batch_size=[env.num_envs])  # policy: a view
+    return TensorDict({g: out[:, idx] for g, idx in lay.groups.items()}, batch_size=[env.num_envs])
 
 
 def observe(env, reset_ids: np.ndarray | None, advance: bool) -> TensorDict:
@@ -63,7 +75,7 @@ def observe(env, reset_ids: np.ndarray | None, advance: bool) -> TensorDict:
 
     ``advance``: a control step has passed, so every env's frames shift by one (the newest in
     front); ``reset_ids``: these envs start an episode, so all their frames are the new one (no
-    frames from the episode before). With ``obs_history`` 1 this is :meth:`_compute_obs`.
+    frames from the episode before). With ``obs_history`` 1 this is :func:`compute_obs`.
     """
     obs = env._compute_obs()
     if env.obs_history == 1:
@@ -94,11 +106,3 @@ def final_obs(env, ids: np.ndarray) -> dict[str, torch.Tensor]:
         pol = torch.cat([pol[:, None], env._history[:, :-1]], dim=1).reshape(env.num_envs, -1)
     t = torch.from_numpy(ids)
     return {"env_ids": t, "policy": pol[t], "critic": obs["critic"][t]}
-
-
-def compute_obs_terms(env, groups: dict[str, tuple] | None = None) -> TensorDict:
-    """The observation groups term by term (default: the env's), each the float32 concatenation of
-    its terms' values (tests compare the fused groups to it)."""
-    groups = env.obs_groups if groups is None else groups
-    out = {g: torch.cat([f(env) for f in funcs], dim=1).float() for g, funcs in groups.items()}
-    return TensorDict(out, batch_size=[env.num_envs])
