@@ -385,10 +385,10 @@ class CgxVecEnv(VecEnv):
         Returns the new observations (all envs). Used by the resets in ``step``, by tests and by the
         qualitative ``goals`` report (fixed poses, goals on a circle).
 
-        Sampling: the env's seeded torch generator, one call for all the uniforms a reset needs (the
-        same numbers, in the same order, as the cgx.sim.mdp.events functions draw: the reset is
-        identical to sampling with them; tests check), then numpy arithmetic and torch's cos, sin
-        and atan2. The writes go through numpy views of the buffers (a torch advanced-index write
+        Sampling: the env's seeded torch generator, one call for all the uniforms a reset needs
+        (the numbers that one torch.rand call per quantity, in turn, would give: tests check), turned
+        into samples by the cgx.sim.mdp.events functions (numpy arithmetic, torch's sqrt, cos, sin
+        and atan2). The writes go through numpy views of the buffers (a torch advanced-index write
         costs ~8 us): a reset step stays cheap.
         """
         return self._reset_with(env_ids, goals=goals, robot_pose=robot_pose, object_yaw=object_yaw, arm_q=arm_q,

@@ -4,7 +4,7 @@
   params dict the tasks and the tuning options use; a term of one's own may return torch;
 - the numpy-rows kinematics (arm FK on row pairs, norms, quaternion products with a fixed factor,
   Rodrigues from precomputed parts) == the one-op-per-row / torch versions;
-- reset sampling (one generator call, batched trig) == the cgx.sim.mdp.events functions in turn;
+- reset sampling (one generator call, batched trig) == plain torch sampling one call at a time;
 - the outcome classification alike on numpy arrays and torch tensors.
 """
 
@@ -164,36 +164,62 @@ def test_rows_kinematics_helpers_are_exact():
         assert all(np.array_equal(x, y) for x, y in zip(with_qq, without))
 
 
+def _uniform(lo, hi, n, gen):
+    return lo + (hi - lo) * torch.rand(n, generator=gen, dtype=torch.float64)
+
+
+def _goals_in_disk(centre, radius, gen):
+    n = centre.shape[0]
+    r = radius * torch.sqrt(torch.rand(n, generator=gen, dtype=torch.float64))
+    a = 2 * math.pi * torch.rand(n, generator=gen, dtype=torch.float64)
+    return centre + torch.stack([r * torch.cos(a), r * torch.sin(a)], dim=1)
+
+
+def _robot_near_object(n, clearance, gen, spread, yaw_noise, bearing, bearing_centre=None):
+    dist = clearance + spread * torch.rand(n, generator=gen, dtype=torch.float64)
+    bear = bearing[0] + (bearing[1] - bearing[0]) * torch.rand(n, generator=gen, dtype=torch.float64)
+    if bearing_centre is not None:
+        bear = bear + bearing_centre
+    x, y = dist * torch.cos(bear), dist * torch.sin(bear)
+    yaw = bear + math.pi + yaw_noise * (2 * torch.rand(n, generator=gen, dtype=torch.float64) - 1)
+    return x, y, torch.atan2(torch.sin(yaw), torch.cos(yaw))
+
+
+def _choose(k, gen):
+    return (torch.rand(k.shape[0], generator=gen, dtype=torch.float64) * k).long().clamp_max(k - 1)
+
+
 def _reference_reset(env, n, gen):
-    """What reset_with samples, drawn with the events functions one call at a time (the pre-batching
-    reset path): goal xy, base x/y/yaw, arm q, contact index, friction, mass, base mass."""
+    """What reset_with samples, drawn one torch call at a time in plain torch (how a reset was
+    first written, before its draws were batched): goal xy, base x/y/yaw, arm q, contact index,
+    friction, mass, base mass."""
     ro, rr = env.spec.events["reset_object"].params, env.spec.events["reset_robot"].params
     fr, ms = env.spec.events["randomize_friction"].params, env.spec.events["randomize_mass"].params
     out = {}
     if env.kind == "free":
-        yaw = events.uniform(-math.pi, math.pi, n, gen)
+        yaw = _uniform(-math.pi, math.pi, n, gen)
         out["obj_quat_wz"] = torch.stack([torch.cos(yaw / 2), torch.sin(yaw / 2)], 1)
-        out["goal"] = gxy = events.goals_in_disk(torch.zeros(n, 2, dtype=torch.float64), ro["goal_radius"], gen)
+        out["goal"] = gxy = _goals_in_disk(torch.zeros(n, 2, dtype=torch.float64), ro["goal_radius"], gen)
         clearance = env.obj_radius[:n] + rr["clearance"]
         bearing, centre = (-math.pi, math.pi), None
         if rr["behind_deg"] is not None:
             half = math.radians(rr["behind_deg"])
             bearing, centre = (-half, half), torch.atan2(gxy[:, 1], gxy[:, 0]) + math.pi
-        bx, by, byaw = events.robot_near_object(n, clearance, gen, rr["spread"], rr["yaw_noise"], bearing, centre)
+        bx, by, byaw = _robot_near_object(n, clearance, gen, rr["spread"], rr["yaw_noise"], bearing, centre)
     else:
         fa = torch.atan2(env.door_front[:n, 1], env.door_front[:n, 0])
         clearance = env.obj_radius[:n] + env.door_len[:n] + 0.45
-        bx, by, byaw = events.robot_near_object(n, clearance, gen, rr["spread"], rr["yaw_noise"], (0.0, 0.0))
+        bx, by, byaw = _robot_near_object(n, clearance, gen, rr["spread"], rr["yaw_noise"], (0.0, 0.0))
         rot = torch.stack([torch.cos(fa), torch.sin(fa)], dim=1)
         bx, by = bx * rot[:, 0] - by * rot[:, 1], bx * rot[:, 1] + by * rot[:, 0]
         byaw = torch.atan2(torch.sin(byaw + fa), torch.cos(byaw + fa))
     out["base"] = torch.stack([bx, by, byaw], 1)
     q = env.arm_q_default + rr["arm_noise"] * (2 * torch.rand(n, 6, generator=gen, dtype=torch.float64) - 1)
     out["arm"] = torch.maximum(torch.minimum(q, env.arm_range[:, 1]), env.arm_range[:, 0])
-    out["contact"] = events.choose(env.npoints[:n], gen)
-    out["friction"] = events.uniform(*fr["range"], n, gen)
-    out["mass"] = events.uniform(*ms["range"], n, gen)
-    out["base_mass"] = env.base_mass0 + events.uniform(-ms["base_mass_delta"], ms["base_mass_delta"], n, gen)
+    out["contact"] = _choose(env.npoints[:n], gen)
+    out["friction"] = _uniform(*fr["range"], n, gen)
+    out["mass"] = _uniform(*ms["range"], n, gen)
+    out["base_mass"] = env.base_mass0 + _uniform(-ms["base_mass_delta"], ms["base_mass_delta"], n, gen)
     return out
 
 

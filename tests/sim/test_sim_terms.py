@@ -159,24 +159,22 @@ def test_outcome_precedence():
 
 
 def test_goals_uniform_in_disk():
-    g = torch.Generator().manual_seed(0)
-    c = torch.tensor([[1.0, -1.0]], dtype=torch.float64).repeat(20000, 1)
-    goals = events.goals_in_disk(c, 2.0, g)
-    r = (goals - c).norm(dim=1)
-    assert r.max() <= 2.0
+    u = np.random.default_rng(0).random((2, 20000))
+    r, a = events.goal_in_disk(u[0], u[1], 2.0)
+    assert r.max() <= 2.0 and a.min() >= 0 and a.max() < 2 * math.pi
     # uniform by area: P(r < 1) = 1/4
-    assert abs((r < 1.0).double().mean().item() - 0.25) < 0.02
+    assert abs((r < 1.0).mean() - 0.25) < 0.02
 
 
 def test_robot_near_object_clearance_and_heading():
-    g = torch.Generator().manual_seed(1)
-    clear = torch.full((500,), 1.2, dtype=torch.float64)
-    x, y, yaw = events.robot_near_object(500, clear, g, spread=0.4, yaw_noise=0.5)
-    d = torch.sqrt(x * x + y * y)
-    assert d.min() >= 1.2 and d.max() <= 1.6
-    to_obj = torch.atan2(-y, -x)
-    off = torch.atan2(torch.sin(yaw - to_obj), torch.cos(yaw - to_obj)).abs()
+    u = np.random.default_rng(1).random((3, 500))
+    dist, bear, yaw = events.robot_near_object(*u, np.full(500, 1.2), spread=0.4, yaw_noise=0.5)
+    assert dist.min() >= 1.2 and dist.max() <= 1.6
+    x, y = dist * np.cos(bear), dist * np.sin(bear)
+    to_obj = np.arctan2(-y, -x)
+    off = np.abs(np.arctan2(np.sin(yaw - to_obj), np.cos(yaw - to_obj)))
     assert off.max() <= 0.5 + 1e-9
+    assert np.array_equal(events.choose(np.array([0.0, 0.999, 0.5]), np.array([25, 25, 5])), [0, 24, 2])
 
 
 def test_scale_actions_zero_is_stand_and_ones_are_limits():

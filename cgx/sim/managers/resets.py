@@ -32,9 +32,8 @@ def reset_with(env, env_ids: torch.Tensor | None = None, *, goals: Any = None, r
     f64 = lambda x: torch.as_tensor(x, dtype=torch.float64).detach().cpu().numpy()  # noqa: E731
     free = env.kind == "free"
     pi = math.pi
-    # every uniform this reset needs, in the order the cgx.sim.mdp.events functions draw them
-    # (object yaw; goal radius, angle; robot distance, bearing, yaw noise; arm; contact point;
-    # friction; mass; base mass), from one generator call
+    # every uniform this reset needs (object yaw; goal radius, angle; robot distance, bearing, yaw
+    # noise; arm; contact point; friction; mass; base mass), from one generator call
     draw_yaw = free and object_yaw is None and ro["random_yaw"]
     u = events.draws(env.gen, {"yaw": n * draw_yaw, "goal": 2 * n * (free and goals is None),
                                 "robot": 3 * n * (robot_pose is None), "arm": 6 * n * (arm_q is None),
@@ -47,12 +46,11 @@ def reset_with(env, env_ids: torch.Tensor | None = None, *, goals: Any = None, r
     bearing_centre = None
     if free:
         yaw = f64(object_yaw).reshape(n) if object_yaw is not None else (
-            events.uniform_np(-pi, pi, u["yaw"]) if draw_yaw else np.zeros(n))
+            events.uniform(-pi, pi, u["yaw"]) if draw_yaw else np.zeros(n))
         angles.append(yaw / 2)
-        if goals is None:  # events.goals_in_disk around the origin
-            ur, ua = np.split(u["goal"], 2)
-            gr = ro["goal_radius"] * torch.sqrt(torch.from_numpy(ur)).numpy()  # torch's sqrt: not numpy's rounding
-            angles.append(2 * pi * ua)
+        if goals is None:  # in a disk around the origin
+            gr, ga = events.goal_in_disk(*np.split(u["goal"], 2), ro["goal_radius"])
+            angles.append(ga)
         else:
             gxy = f64(goals).reshape(n, 2)
         clearance = nb["obj_radius"][idn] + rr["clearance"]
@@ -71,13 +69,9 @@ def reset_with(env, env_ids: torch.Tensor | None = None, *, goals: Any = None, r
         fa = torch.atan2(torch.from_numpy(np.ascontiguousarray(front[:, 1])), torch.from_numpy(np.ascontiguousarray(front[:, 0])))
         clearance = nb["obj_radius"][idn] + env.door_len.numpy()[idn] + 0.45
         bearing = (0.0, 0.0)  # in front of the door, facing it (rotated by fa below)
-    if robot_pose is None:  # events.robot_near_object
-        ud, ub, un = np.split(u["robot"], 3)
-        dist = clearance + rr["spread"] * ud
-        bear = bearing[0] + (bearing[1] - bearing[0]) * ub
-        if bearing_centre is not None:
-            bear = bear + bearing_centre
-        ryaw = bear + pi + rr["yaw_noise"] * (2 * un - 1)
+    if robot_pose is None:
+        dist, bear, ryaw = events.robot_near_object(*np.split(u["robot"], 3), clearance, rr["spread"], rr["yaw_noise"],
+                                                    bearing, bearing_centre)
         angles += [bear, ryaw]
     if angles:
         c2, s2 = events.cos_sin(angles)
@@ -120,9 +114,8 @@ def reset_with(env, env_ids: torch.Tensor | None = None, *, goals: Any = None, r
     # exploration target and physics randomisation
     if contact_index is not None:
         ti = f64(contact_index).astype(np.int64).reshape(n)
-    else:  # events.choose
-        k = nb["npoints"][idn]
-        ti = np.minimum((u["contact"] * k).astype(np.int64), k - 1)
+    else:
+        ti = events.choose(u["contact"], nb["npoints"][idn])
     nb["target_idx"][idn] = ti
     nb["target_local"][idn] = nb["points"][idn, ti]
     nb["target_on_door"][idn] = nb["point_on_door"][idn, ti]
@@ -133,9 +126,9 @@ def reset_with(env, env_ids: torch.Tensor | None = None, *, goals: Any = None, r
         kxv, kv = rodrigues_parts_rows(dn["axis"][:, idn], lever)
         env._door_kxv[:, 1, idn], env._door_kv[1, idn] = kxv, kv
     fric, rm = ev["randomize_friction"].params, ev["randomize_mass"].params
-    fr = f64(friction).reshape(n) if friction is not None else events.uniform_np(*fric["range"], u["friction"])
-    ms = f64(mass).reshape(n) if mass is not None else events.uniform_np(*rm["range"], u["mass"])
-    bm = env.base_mass0 + events.uniform_np(-rm["base_mass_delta"], rm["base_mass_delta"], u["base_mass"])
+    fr = f64(friction).reshape(n) if friction is not None else events.uniform(*fric["range"], u["friction"])
+    ms = f64(mass).reshape(n) if mass is not None else events.uniform(*rm["range"], u["mass"])
+    bm = env.base_mass0 + events.uniform(-rm["base_mass_delta"], rm["base_mass_delta"], u["base_mass"])
     env._write_models(idn, fr, ms, bm)
     nb["obj_friction"][idn], nb["obj_mass"][idn] = fr, ms
     # episode buffers
