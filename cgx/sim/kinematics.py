@@ -1,12 +1,12 @@
-"""Batched rigid-body maths in torch: quaternions, yaw frames, the arm's forward kinematics.
+"""Batched rigid-body maths: quaternions, rotations, the arm's forward kinematics.
 
 Why compute kinematics here rather than read MuJoCo sensors: ``mujoco.rollout`` records sensor data
 computed at the start of each physics step (one substep behind the returned state), and a reset env
 has no sensor data at all until it is stepped. Forward kinematics of the robot's serial chain from the
 state itself is exact for both, and cheap when batched over all envs.
 
-Two flavours: torch functions on (N, 3) tensors (the reference, used by the term functions and
-tests) and numpy functions in "rows" layout (used by the env's per-step hot path).
+Numpy functions in "rows" layout (each component one contiguous row: the env's per-step path),
+and two torch functions on (N, 3) tensors that the dishwasher's door geometry uses at construction.
 """
 
 from __future__ import annotations
@@ -14,29 +14,6 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import torch
-
-
-def quat_to_mat(q: torch.Tensor) -> torch.Tensor:
-    """(..., 4) unit quaternions (w, x, y, z) -> (..., 3, 3) rotation matrices."""
-    q = q / q.norm(dim=-1, keepdim=True).clamp_min(1e-12)
-    w, x, y, z = q.unbind(-1)
-    r = torch.stack(
-        [
-            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-        ],
-        dim=-1,
-    )
-    return r.reshape(*q.shape[:-1], 3, 3)
-
-
-def tilt_deg(quat: torch.Tensor) -> torch.Tensor:
-    """Angle (deg) between a body's z axis and world z, from its quaternion (N, 4)."""
-    w, x, y, _ = quat.unbind(-1)
-    n = (quat * quat).sum(-1).clamp_min(1e-12)
-    zz = 1 - 2 * (x * x + y * y) / n
-    return torch.rad2deg(torch.arccos(zz.clamp(-1.0, 1.0)))
 
 
 def quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
@@ -72,34 +49,6 @@ class ArmFK:
         self.sx, self.sz = float(sp[0]), float(sp[2])
         if abs(sp[1]) > 1e-12:
             raise ValueError("ArmFK assumes the ee site in the arm's plane (y = 0)")
-
-    def site_position(self, base_pos: torch.Tensor, yaw: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
-        qt = q.T.contiguous()  # rows are contiguous: cheaper elementwise ops below
-        c, s = torch.cos(qt), torch.sin(qt)
-        a = qt[1]
-        b = qt[1] + qt[2]
-        ca, sa, cb, sb = torch.cos(a), torch.sin(a), torch.cos(b), torch.sin(b)
-        # v = (l5 + sx, -sz s6, sz c6) in the link-5 frame; u = Ry(q5) v; w = Rx(q4) u
-        vx = self.l5 + self.sx
-        vy = -self.sz * s[5]
-        vz = self.sz * c[5]
-        ux = c[4] * vx + s[4] * vz
-        uz = -s[4] * vx + c[4] * vz
-        wx = ux + self.lf
-        wy = c[3] * vy - s[3] * uz
-        wz = s[3] * vy + c[3] * uz
-        # planar (shoulder-yaw frame): Ry(b) w + Ry(a) (l1, 0, 0)
-        px = cb * wx + sb * wz + self.l1 * ca
-        py = wy
-        pz = -sb * wx + cb * wz - self.l1 * sa
-        cy, sy = torch.cos(yaw), torch.sin(yaw)
-        psi = yaw + qt[0]
-        cp, spsi = torch.cos(psi), torch.sin(psi)
-        m = self.mount
-        x = base_pos[:, 0] + cy * m[0] - sy * m[1] + cp * px - spsi * py
-        y = base_pos[:, 1] + sy * m[0] + cy * m[1] + spsi * px + cp * py
-        z = base_pos[:, 2] + m[2] + self.sh + pz
-        return torch.stack([x, y, z], dim=1)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -191,7 +140,7 @@ def axis_angle_quat_rows(k: np.ndarray, angle: np.ndarray) -> np.ndarray:
 
 
 def arm_site_rows(fk: ArmFK, base: np.ndarray, yaw: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """:meth:`ArmFK.site_position` in numpy rows: base (3, N) x/y/z, yaw (N,), q (6, N) -> (3, N)."""
+    """The hook site ``ee`` in world: base (3, N) x/y/z, yaw (N,), q (6, N) -> (3, N)."""
     return arm_site_yaw_rows(fk, base, yaw, q)[0]
 
 
@@ -202,10 +151,10 @@ def arm_site_yaw_rows(fk: ArmFK, base: np.ndarray, yaw: np.ndarray, q: np.ndarra
     """(site (3, N), cos yaw, sin yaw): :func:`arm_site_rows` and the base yaw's cos/sin, which the
     caller needs too.
 
-    Why it looks unlike ArmFK.site_position: at N = 256 a numpy op costs about the same for 256 or
+    Why it looks unlike the chain written out one op per row: at N = 256 a numpy op costs about the same for 256 or
     512 numbers, so the chain runs on (2, N) pairs of rows -- each planar rotation's two outputs in
     one op -- and all its angles go through one np.cos and one np.sin call. Every output element is
-    the expression of the one-op-per-row chain (site_position's, in numpy): the same products and
+    the expression of the one-op-per-row chain: the same products and
     sums in the same order, sign flips being exact, so the values are identical to it, not merely
     close (tests/sim/test_sim_fast_path.py).
     """

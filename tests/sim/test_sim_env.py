@@ -404,8 +404,8 @@ def test_arm_kinematics_match_mujoco(sim_assets):
         d.qpos[info.base_qpos] = [rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-3, 3), rng.uniform(0.35, 0.6)]
         mujoco.mj_forward(m, d)
         b = d.qpos[info.base_qpos]
-        got = fk.site_position(torch.tensor([[b[0], b[1], b[3]]]), torch.tensor([b[2]]), torch.tensor(d.qpos[info.arm_qpos])[None])
-        assert np.allclose(got[0].numpy(), d.site_xpos[m.site("ee").id], atol=1e-12)
+        got = K.arm_site_rows(fk, np.array([[b[0]], [b[1]], [b[3]]]), np.array([b[2]]), d.qpos[info.arm_qpos][:, None])
+        assert np.allclose(got[:, 0], d.site_xpos[m.site("ee").id], atol=1e-12)
 
 
 def test_thread_count_does_not_change_results(make):

@@ -129,9 +129,7 @@ def test_arm_fk_on_row_pairs_equals_one_op_per_row(sim_assets):
                      base[1] + sy * mt[0] + cy * mt[1] + sp * px + cp * wy, base[2] + (mt[2] + fk.sh) + pz])
     got, gcy, gsy = K.arm_site_yaw_rows(fk, base, yaw, q)
     assert np.array_equal(got, want) and np.array_equal(gcy, cy) and np.array_equal(gsy, sy)
-    # and it is the arm's kinematics (MuJoCo's own, through the torch reference)
-    ref = fk.site_position(torch.from_numpy(base.T.copy()), torch.from_numpy(yaw), torch.from_numpy(q.T.copy()))
-    assert np.allclose(got.T, ref.numpy(), atol=1e-12)
+    # and that it is the arm's kinematics, MuJoCo's own: tests/sim/test_sim_env.py
 
 
 def test_rows_kinematics_helpers_are_exact():

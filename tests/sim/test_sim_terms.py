@@ -217,6 +217,14 @@ def test_numpy_action_scaling_matches_torch():
     assert np.allclose(got, want.numpy(), atol=1e-12)
 
 
+def _mat(quat):
+    import mujoco
+
+    m = np.zeros(9)
+    mujoco.mju_quat2Mat(m, quat)
+    return m.reshape(3, 3)
+
+
 def _orientation_env(q, qq=None):
     n = q.shape[1]
     return SimpleNamespace(rows={"quat": q, "qq": qq}, yaw_cs_rows=(np.ones(n), np.zeros(n)))
@@ -228,14 +236,14 @@ def test_torch_and_numpy_rows_kinematics_agree():
     g = torch.Generator().manual_seed(3)
     q = torch.nn.functional.normalize(torch.randn(40, 4, generator=g, dtype=torch.float64), dim=1)
     v = torch.randn(40, 3, generator=g, dtype=torch.float64)
-    rot = K.quat_to_mat(q)
+    rot = torch.from_numpy(np.stack([_mat(x) for x in q.numpy()]))
     ref = (rot @ v[:, :, None])[:, :, 0]
     assert torch.allclose(K.quat_rotate(q, v), ref, atol=1e-12)
     assert np.allclose(K.quat_rotate_rows(q.numpy().T, v.numpy().T).T, ref.numpy(), atol=1e-12)
     axes = np.array(observations.object_orientation(_orientation_env(q.numpy().T)))  # yaw 0: world = base
     assert np.allclose(axes[:3].T, rot[:, :, 0].numpy()) and np.allclose(axes[3:].T, rot[:, :, 1].numpy())
     tilt = torch.rad2deg(torch.arccos(rot[:, 2, 2].clamp(-1, 1)))
-    assert torch.allclose(K.tilt_deg(q), tilt, atol=1e-6) and np.allclose(K.tilt_deg_rows(q.numpy().T), tilt.numpy(), atol=1e-6)
+    assert np.allclose(K.tilt_deg_rows(q.numpy().T), tilt.numpy(), atol=1e-6)
     k = torch.nn.functional.normalize(torch.randn(40, 3, generator=g, dtype=torch.float64), dim=1)
     ang = torch.rand(40, generator=g, dtype=torch.float64) * 3
     qa = torch.cat([torch.cos(ang / 2)[:, None], k * torch.sin(ang / 2)[:, None]], 1)  # same rotation as a quaternion
