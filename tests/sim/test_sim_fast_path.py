@@ -54,7 +54,11 @@ def torch_view(env):
     t = torch.from_numpy
     rows = {k: t(np.ascontiguousarray(v)) for k, v in env.rows.items() if v is not None}
     return SimpleNamespace(
-        ops=TORCH, rows=rows, buffers={k: t(env.buffers[k]) for k in ("act", "prev", "raw", "goal_dist0")},
+        ops=TORCH, rows=rows,
+        buffers={k: t(env.buffers[k]) for k in ("act", "prev", "raw", "goal_dist0", "obj_mass", "obj_friction")},
+        yaw_cs_rows=tuple(t(x) for x in env.yaw_cs_rows), arm_q_default_col=t(env.arm_q_default_col),
+        gravity_col=t(env.gravity_col), episode_length_row=t(env.episode_length_row.copy()),
+        max_episode_length=env.max_episode_length,
         contact_row=t(env.contact_row), kind=env.kind, terminate_on_contact=env.terminate_on_contact,
         terminate_on_tipover=env.terminate_on_tipover, max_tilt_deg=env.max_tilt_deg,
         goal_distance=lambda: rows["err"].T.contiguous().norm(dim=1),
@@ -75,6 +79,25 @@ def test_reward_terms_give_the_same_values_on_numpy_rows_and_torch_tensors(make,
         want = torch.stack([t.func(tv, **t.params) for t in terms], dim=1).to(torch.float64)
         assert torch.equal(got, want), [t.name for t, ok in zip(terms, (got == want).all(0)) if not ok]
         assert got[:, [n == "action_limits" for n, _, _ in VARIANTS].index(True)].gt(0).any()  # not all zeros
+
+
+@pytest.mark.parametrize("task", ["box_push", "dishwasher_open"])
+def test_observation_and_termination_terms_give_the_same_values_on_torch_tensors(make, task):
+    from cgx.sim.mdp import observations as O
+    from cgx.sim.mdp import terminations as T
+
+    env = make(task, num_envs=6, seed=3, episode_length_s=0.3)
+    _roll(env, 5)
+    tv = torch_view(env)
+    for f in O.POLICY + O.CRITIC_EXTRA:
+        a, b = f(env), f(tv)
+        a = [a] if isinstance(a, np.ndarray) and a.ndim == 1 else list(a)
+        b = [b] if isinstance(b, torch.Tensor) and b.ndim == 1 else list(b)
+        assert len(a) == len(b) and all(np.array_equal(np.broadcast_to(x, np.shape(y)), y.numpy())
+                                        for x, y in zip(a, b)), f.__name__
+    assert np.array_equal(T.base_object_contact(env), T.base_object_contact(tv).numpy())
+    assert np.array_equal(T.object_tipped(env, 35.0), T.object_tipped(tv, 35.0).numpy())
+    assert np.array_equal(T.time_out(env), T.time_out(tv).numpy())
 
 
 def test_a_term_of_ones_own_may_return_torch(make):
