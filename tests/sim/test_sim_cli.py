@@ -31,6 +31,21 @@ def test_env_check_unknown_task_is_one_line_error():
     assert "unknown task" in res.output
 
 
+def test_an_unknown_backend_is_one_line_error(sim_assets, tmp_path, monkeypatch):
+    from cgx.cli import app
+
+    root = sim_assets[1]
+    res = CliRunner().invoke(app, ["--set", f"assets.out={root}", "env", "check", "box_push", "-n", "2", "-k", "1",
+                                   "--backend", "physx"])
+    assert res.exit_code == 2 and "unknown physics backend 'physx' (known: rollout, warp)" in res.output
+    monkeypatch.chdir(tmp_path)
+    res = CliRunner().invoke(app, ["run", "--task", "box_push", "--method", "ppo", "--profile", "smoke", "--backend", "physx"])
+    assert res.exit_code == 2 and "--backend 'physx': must be one of rollout, warp" in res.output
+    assert not list(tmp_path.iterdir())  # nothing written
+    res = CliRunner().invoke(app, ["--set", "profiles.smoke.backend=physx", "run", "--task", "box_push", "--profile", "smoke"])
+    assert res.exit_code == 2 and "profiles.smoke.backend" in res.output
+
+
 def test_env_check_missing_assets_is_one_line_error(tmp_path):
     from cgx.cli import app
 
