@@ -16,10 +16,11 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
+from cgx.sim.physics.host_params import HostObjectParams
 from cgx.sim.scene import STATE_SPEC
 
 
-class RolloutPhysics:
+class RolloutPhysics(HostObjectParams):
     """The models, buffers and thread pool of N envs; ``step`` runs one control step.
 
     ``base_models``: one compiled model per object variant (time step already set);
@@ -63,39 +64,6 @@ class RolloutPhysics:
                                  control_spec=mujoco.mjtState.mjSTATE_CTRL.value, skip_checks=True,
                                  nstep=self.substeps, initial_warmstart=None, state=self.state_out[s:e],
                                  sensordata=self.sens_out[s:e], chunk_size=None)
-
-    # ------------------------------------------------------------ randomised object parameters
-    def bind_object_params(self, body_index, geom_index: list) -> None:
-        """Which entries :meth:`write_object_params` writes: ``body_index`` into body_mass and
-        body_inertia (the same bodies in every env), ``geom_index[i]`` into env i's sliding friction.
-        Numpy views of each model's arrays are made once here: an MjModel attribute access builds a
-        new array object each time."""
-        self._body_index = body_index
-        self._views = [(m.geom_friction[:, 0], m.body_mass, m.body_inertia, g) for m, g in zip(self.models, geom_index)]
-
-    def write_object_params(self, ids: np.ndarray, friction: np.ndarray, masses: np.ndarray,
-                            inertias: np.ndarray) -> None:
-        """Env ``ids[k]`` gets ``friction[k]`` on its object geoms and ``masses[k]``,
-        ``inertias[k]`` on the bound bodies. The one per-env loop outside MuJoCo: each env's MjModel
-        is a separate C struct, so the writes cannot be batched; one write each per env."""
-        b = self._body_index
-        for k, i in enumerate(ids.tolist()):
-            fv, mv, iv, g = self._views[i]
-            fv[g] = friction[k]
-            mv[b] = masses[k]
-            iv[b] = inertias[k]
-
-    def object_params(self) -> dict:
-        """Copies of every env's randomised values (a checkpoint carries them)."""
-        b = self._body_index
-        return {"friction": [fv[g].copy() for fv, _, _, g in self._views],
-                "mass": np.stack([mv[b] for _, mv, _, _ in self._views]),
-                "inertia": np.stack([iv[b] for _, _, iv, _ in self._views])}
-
-    def load_object_params(self, d: dict) -> None:
-        b = self._body_index
-        for (fv, mv, iv, g), f, m, i in zip(self._views, d["friction"], d["mass"], d["inertia"]):
-            fv[g], mv[b], iv[b] = f, m, i
 
     def close(self) -> None:
         if self.rollout is not None:

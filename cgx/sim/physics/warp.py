@@ -40,6 +40,7 @@ import mujoco_warp as mjw  # noqa: E402
 from mujoco_warp._src import types as mjw_types  # noqa: E402
 from mujoco_warp._src import warp_util as mjw_util  # noqa: E402
 
+from cgx.sim.physics.host_params import HostObjectParams  # noqa: E402
 from cgx.sim.scene import STATE_SPEC  # noqa: E402
 
 # randomised by the resets, so batched in every group (one value per world)
@@ -137,7 +138,7 @@ class _Group:
     graph: object = None  # the substeps as one CUDA graph (cuda devices), else launched one by one
 
 
-class WarpPhysics:
+class WarpPhysics(HostObjectParams):
     """The models and device buffers of N envs on MuJoCo Warp; ``step`` runs one control step.
 
     Arguments as :class:`cgx.sim.physics.RolloutPhysics`'s, plus ``device`` (a Warp device:
@@ -230,52 +231,36 @@ class WarpPhysics:
         return any(int(g.data.nacon.numpy()[0]) > g.data.naconmax for g in self.groups)
 
     # ------------------------------------------------------------ randomised object parameters
+    # The host models hold them (HostObjectParams); each group's device rows mirror its worlds'.
     def bind_object_params(self, body_index, geom_index: list) -> None:
-        """Which entries :meth:`write_object_params` writes (see RolloutPhysics): ``body_index``
-        into body_mass and body_inertia, ``geom_index[i]`` into env i's sliding friction; the host
-        mirrors of the batched device rows are made here."""
-        self._body_index, self._geom_index = body_index, list(geom_index)
-        self._views = [(m.geom_friction[:, 0], m.body_mass, m.body_inertia, g) for m, g in zip(self.models, geom_index)]
+        super().bind_object_params(body_index, geom_index)
         self._host = [{f: getattr(g.model, f).numpy() for f in RANDOMISED} for g in self.groups]
         self._env_group = np.concatenate([np.full(g.end - g.start, k) for k, g in enumerate(self.groups)])
 
-    def _set(self, i: int, friction, mass, inertia) -> int:
-        """Env ``i``'s values into its host model and its world's host mirror; returns its group."""
-        b = self._body_index
-        fv, mv, iv, g = self._views[i]
-        fv[g], mv[b], iv[b] = friction, mass, inertia
-        gi = int(self._env_group[i])
-        h, w = self._host[gi], i - self.groups[gi].start
-        h["geom_friction"][w, g, 0] = friction
-        h["body_mass"][w, b] = mass
-        h["body_inertia"][w, b] = inertia
-        return gi
-
-    def _upload(self, groups) -> None:
+    def _mirror(self, ids) -> None:
+        """The host models' values of envs ``ids`` into their worlds' device rows (one upload a group)."""
+        b, touched = self._body_index, set()
+        for i in ids:
+            fv, mv, iv, g = self._views[i]
+            gi = int(self._env_group[i])
+            h, w = self._host[gi], i - self.groups[gi].start
+            h["geom_friction"][w, g, 0] = fv[g]
+            h["body_mass"][w, b] = mv[b]
+            h["body_inertia"][w, b] = iv[b]
+            touched.add(gi)
         with wp.ScopedDevice(self.device):
-            for gi in groups:
+            for gi in touched:
                 for f in RANDOMISED:
                     getattr(self.groups[gi].model, f).assign(self._host[gi][f])
 
     def write_object_params(self, ids: np.ndarray, friction: np.ndarray, masses: np.ndarray,
                             inertias: np.ndarray) -> None:
-        """Env ``ids[k]`` gets ``friction[k]`` on its object geoms and ``masses[k]``, ``inertias[k]``
-        on the bound bodies: in its host model (as ``rollout``) and in its world's device rows (one
-        upload per group a call)."""
-        touched = {self._set(i, friction[k], masses[k], inertias[k]) for k, i in enumerate(ids.tolist())}
-        self._upload(touched)
-
-    def object_params(self) -> dict:
-        """Copies of every env's randomised values (a checkpoint carries them; host float64)."""
-        b = self._body_index
-        return {"friction": [fv[g].copy() for fv, _, _, g in self._views],
-                "mass": np.stack([mv[b] for _, mv, _, _ in self._views]),
-                "inertia": np.stack([iv[b] for _, _, iv, _ in self._views])}
+        super().write_object_params(ids, friction, masses, inertias)
+        self._mirror(ids.tolist())
 
     def load_object_params(self, d: dict) -> None:
-        for i, (f, m, inertia) in enumerate(zip(d["friction"], d["mass"], d["inertia"])):
-            self._set(i, f, m, inertia)
-        self._upload(range(len(self.groups)))
+        super().load_object_params(d)
+        self._mirror(range(self.num_envs))
 
     def close(self) -> None:
         self.groups = []
