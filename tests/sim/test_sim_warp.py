@@ -3,8 +3,8 @@ and actions give the same states (to float32's reach, below), reward groups and 
 and mass/friction randomisation reach the device; ``cgx run --backend warp`` trains into the store.
 
 How close is close (measured over 12 control steps, 4 envs, actions uniform in +-0.3, the spread
-of the cpu profile's initial policy): the states within 2e-6 (positions) and 4e-5 (velocities),
-reward groups within 7e-6. At full-range random actions (+-1) the arm whips at 17 rad/s, and the
+of the cpu profile's initial policy): the states within 1.5e-6 (positions) and 2e-5 (velocities),
+reward groups within 1e-5. At full-range random actions (+-1) the arm whips at 17 rad/s, and the
 first contact that starts in a different substep (convex collisions in float32 against float64)
 parts the two by 0.03 rad/s within 12 steps. Right after a reset the object touches the floor at
 distance exactly 0, and whether its contacts engage in the first substep is rounding (cgx.sim.physics.warp):
