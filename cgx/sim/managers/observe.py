@@ -29,7 +29,7 @@ def layout(env) -> Layout:
     for funcs in env.obs_groups.values():
         for f in funcs:
             if f not in where:
-                d = len(_rows_of(f(env), env.num_envs))
+                d = len(_rows_of(f(env)))
                 where[f] = slice(at, at + d)
                 terms.append((f, where[f]))
                 at += d
@@ -41,7 +41,7 @@ def layout(env) -> Layout:
     return Layout(terms, groups, at)
 
 
-def _rows_of(v, n: int) -> list:
+def _rows_of(v) -> list:
     """A term's value as a list of rows: a list of rows, a (d, N) or (d, 1) array, or a torch
     (N, d) tensor (a term written against the env's torch attributes)."""
     if isinstance(v, torch.Tensor):
@@ -64,7 +64,7 @@ def compute_obs(env) -> TensorDict:
         if isinstance(v, np.ndarray) and v.ndim == 2:
             buf[sl] = v
         else:
-            for i, row in enumerate(_rows_of(v, env.num_envs)):
+            for i, row in enumerate(_rows_of(v)):
                 buf[sl.start + i] = row
     out = torch.from_numpy(buf.T.astype(np.float32))
     return TensorDict({g: out[:, idx] for g, idx in lay.groups.items()}, batch_size=[env.num_envs])
