@@ -131,10 +131,10 @@ class RunOptions:
 def _backend_grid(cfg, sel: RunSelection) -> list[str]:
     """``--backend B`` as the variant ``profiles.<profile>.backend=B`` (nothing when B is the
     profile's own backend): another simulator gives other runs, in folders of their own."""
-    from cgx.sim.physics import BACKENDS
-
     if sel.backend is None:
         return []
+    from cgx.sim.physics import BACKENDS  # only when asked: it imports MuJoCo, which a plain run's start need not wait for
+
     if sel.backend not in BACKENDS:
         raise CgxError(f"--backend {sel.backend!r}: must be one of {', '.join(BACKENDS)}")
     profile = sel.profile or cfg.profile

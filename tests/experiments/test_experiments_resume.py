@@ -230,7 +230,7 @@ def test_submitit_executor_path_completes_a_run(tmp_path, executor):
 
 
 def test_a_second_sweep_leaves_a_run_in_progress_to_its_owner(tmp_path):
-    total = 40
+    total = 400  # enough that the first sweep is still training when the second one has started up (idle cores)
     cfg = write_config(tmp_path, updates=total, save_interval=10, num_envs=32)
     db = tmp_path / "results.sqlite"
     cmd = cgx_cmd(cfg, "run", "--task", "toy_push", "--method", "mc", "--seeds", "1", "--profile", "smoke")
