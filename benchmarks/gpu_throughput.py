@@ -1,12 +1,14 @@
 """Physics and training throughput at the paper's scale, per backend, on whatever device is there.
 
     python benchmarks/gpu_throughput.py [--tasks box_push chair_transport dishwasher_open]
-        [--num-envs 1024 4096 8192] [--networks mlp lstm] [--backends warp rollout] [--device cuda]
+        [--num-envs 1024 4096 8192] [--networks [mlp lstm]] [--backends warp rollout] [--device cuda]
         [--steps 20] [--updates 3] [--assets DIR] [--json]
 
 For each task, backend and env count: ``physics`` is control steps/s of the bare backend (every env
 through one control step's substeps, envs x steps / s), ``env`` the full env (terms, resets) on
-random actions, and for each network ``train`` the samples/s of rsl_rl's runner with the mc+ws
+random actions, ``host`` the env's own work in those same steps with its physics calls' time taken
+out (what the env's bookkeeping alone allows: on a GPU, where the physics is fast, whether the
+host side is the limit; ``warp``'s host-device copies count as physics), and for each network ``train`` the samples/s of rsl_rl's runner with the mc+ws
 learner of the ``paper`` profile (MLP: [256, 128, 64]; LSTM: 256 units, then the MLP), the first
 update left out. On a CPU ``warp`` runs on Warp's CPU device, and each ``warp`` row gives its
 physics ratio to ``rollout`` at the same size (``rollout`` must be among the backends); each
@@ -35,13 +37,39 @@ sys.path.insert(0, str(HERE))
 from cgx.config import default_config  # noqa: E402
 from cgx.rl.methods import build_train_cfg  # noqa: E402
 from cgx.sim.tasks import make_env  # noqa: E402
-from training_throughput import sim_only, training  # noqa: E402
+from training_throughput import training  # noqa: E402
 
 
 def physics_only(env, steps: int) -> float:
     """Control steps/s (x envs) of the bare backend from where the env stands."""
     env.raw_rollout_seconds(1)  # warm-up (kernel loads)
     return steps * env.num_envs / env.raw_rollout_seconds(steps)
+
+
+def env_and_host(env, steps: int) -> tuple[float, float]:
+    """Control steps/s (x envs) of ``env.step`` on random actions, and of its steps' time outside
+    the physics backend's ``step`` (timed around each call, in the same steps)."""
+    physics, spent = env.physics, [0.0]
+    bare = physics.step
+
+    def timed() -> None:
+        t = time.perf_counter()
+        bare()
+        spent[0] += time.perf_counter() - t
+
+    g = torch.Generator().manual_seed(0)
+    actions = [torch.rand(env.num_envs, env.num_actions, generator=g) * 2 - 1 for _ in range(steps)]
+    env.step(actions[0])  # warm-up
+    physics.step = timed
+    try:
+        t = time.perf_counter()
+        for a in actions:
+            env.step(a)
+        total = time.perf_counter() - t
+    finally:
+        del physics.step  # the class's method again
+    samples = steps * env.num_envs
+    return samples / total, samples / max(total - spent[0], 1e-9)
 
 
 def measure(task: str, backend: str, n: int, networks: list[str], device: str, steps: int, updates: int,
@@ -53,7 +81,7 @@ def measure(task: str, backend: str, n: int, networks: list[str], device: str, s
     env = make_env(task, cfg, n, 0, device=row["device"], sim_threads=1, backend=backend)
     try:
         row["physics_sps"] = physics_only(env, steps)
-        row["env_sps"] = sim_only(env, steps, 1)
+        row["env_sps"], row["host_sps"] = env_and_host(env, steps)
         for net in networks:
             profile = dataclasses.replace(cfg.profiles["paper"], num_envs=n, num_steps_per_env=24, updates=updates,
                                           network=net, device=row["device"])
@@ -70,7 +98,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--tasks", nargs="+", default=["box_push", "chair_transport", "dishwasher_open"])
     ap.add_argument("--num-envs", nargs="+", type=int, default=[1024, 4096, 8192])
-    ap.add_argument("--networks", nargs="+", default=["mlp", "lstm"], choices=["mlp", "lstm"])
+    ap.add_argument("--networks", nargs="*", default=["mlp", "lstm"], choices=["mlp", "lstm"],
+                    help="the learners timed (none: physics, env and host only)")
     gpu = torch.cuda.is_available()
     ap.add_argument("--backends", nargs="+", default=["warp"] if gpu else ["warp", "rollout"],
                     choices=["warp", "rollout"])
@@ -96,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     dev = torch.cuda.get_device_name() if args.device.startswith("cuda") and gpu else "CPU"
     nets = "".join(f" {'train ' + n:>11s}" for n in args.networks)
-    print(f"{'task':16s} {'backend':8s} {'N':>5s} {'physics':>10s} {'env':>10s}{nets}  ratio/limit   "
+    print(f"{'task':16s} {'backend':8s} {'N':>5s} {'physics':>10s} {'env':>10s} {'host':>10s}{nets}  ratio/limit   "
           f"(control steps/s x envs, samples/s; warp on {args.device}: {dev})")
     for r in rows:
         extra = ""
@@ -105,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
         elif r["backend"] == "rollout":
             extra = " ".join(f"limit {n} {r[f'limit_sps_{n}']:.0f}" for n in args.networks)
         cells = "".join(f" {r[f'train_sps_{n}']:11.0f}" for n in args.networks)
-        print(f"{r['task']:16s} {r['backend']:8s} {r['num_envs']:5d} {r['physics_sps']:10.0f} {r['env_sps']:10.0f}"
+        print(f"{r['task']:16s} {r['backend']:8s} {r['num_envs']:5d} {r['physics_sps']:10.0f} {r['env_sps']:10.0f} {r['host_sps']:10.0f}"
               f"{cells}  {extra}")
     return 0
 

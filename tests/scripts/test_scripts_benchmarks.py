@@ -169,12 +169,18 @@ def test_benchmarks_gpu_throughput(run_script, box_assets):
     assert [(r["backend"], r["num_envs"]) for r in rows] == [("warp", 4), ("rollout", 4)]
     warp, roll = rows
     assert warp["physics_over_rollout"] == pytest.approx(warp["physics_sps"] / roll["physics_sps"])
+    for r in rows:  # the host's share of a step is the step less its physics calls
+        assert r["host_sps"] > r["env_sps"] > 0
     for net in ("mlp", "lstm"):
         assert warp[f"train_sps_{net}"] > 0 and roll[f"train_sps_{net}"] > 0
         limit = 1.0 / (1.0 / roll["env_sps"] + 1.0 / roll[f"learn_sps_{net}"])
         assert roll[f"limit_sps_{net}"] == pytest.approx(limit)
     code, out = run_script("benchmarks/gpu_throughput.py", *common, "--networks", "mlp")
     lines = out.splitlines()
-    assert code == 0 and lines[0].startswith("task") and "warp on cpu: CPU" in lines[0]
+    assert code == 0 and lines[0].split()[:6] == ["task", "backend", "N", "physics", "env", "host"]
+    assert "warp on cpu: CPU" in lines[0]
     assert re.match(r"box_push +warp +4 .* physics/rollout \d", lines[1]), out
     assert re.match(r"box_push +rollout +4 .* limit mlp \d", lines[2]), out
+    code, out = run_script("benchmarks/gpu_throughput.py", *common[:-5], "--backends", "rollout", "--networks", "--json")
+    (row,) = json.loads(out)  # no learner timed: physics, env and host only
+    assert code == 0 and not [k for k in row if k.startswith(("train_", "learn_", "limit_"))] and row["host_sps"] > 0
