@@ -184,3 +184,34 @@ def test_benchmarks_gpu_throughput(run_script, box_assets):
     code, out = run_script("benchmarks/gpu_throughput.py", *common[:-5], "--backends", "rollout", "--networks", "--json")
     (row,) = json.loads(out)  # no learner timed: physics, env and host only
     assert code == 0 and not [k for k in row if k.startswith(("train_", "learn_", "limit_"))] and row["host_sps"] > 0
+
+
+def test_benchmarks_gpu_session_dry_run_on_the_cpu(box_assets, tmp_path):
+    """The GPU session's measurement, on Warp's CPU device at tiny sizes: every file it sends back."""
+    import os
+    import subprocess
+    import tarfile
+
+    pytest.importorskip("mujoco_warp")
+    out = tmp_path / "out"
+    out.mkdir()
+    env = os.environ | {"SKIP_INSTALL": "1", "DEVICE": "cpu", "TASKS": "box_push", "CHECK_ENVS": "2",
+                        "CHECK_STEPS": "2", "SIZES": "2", "NETWORKS": "mlp", "UPDATES": "2",
+                        "PAPER": "--profile smoke --backend warp", "PAPER_MINUTES": "1", "ASSETS": str(box_assets),
+                        "OUT": str(out), "TMPDIR": str(tmp_path),
+                        "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    res = subprocess.run(["bash", "benchmarks/gpu_session.sh", "measure"], cwd=ROOT, env=env, capture_output=True,
+                         text=True, timeout=600)
+    assert res.returncode == 0, res.stdout + res.stderr
+    sent = sorted(p.name for p in out.iterdir())
+    assert sent == ["device.txt", "env_check_box_push.json", "gpu_throughput.json", "log.txt", "paper-run.tar.gz",
+                    "paper_run.log"]
+    check = json.loads((out / "env_check_box_push.json").read_text())
+    assert check["backend"] == "warp" and check["num_envs"] == 2 and check["max_state_error_vs_rollout"] is not None
+    (row,) = json.loads((out / "gpu_throughput.json").read_text())
+    assert row["backend"] == "warp" and row["train_sps_mlp"] > 0
+    assert "1 trained" in (out / "paper_run.log").read_text()
+    with tarfile.open(out / "paper-run.tar.gz") as tar:
+        assert "paper-run/runs.csv" in tar.getnames()
+    usage = subprocess.run(["bash", "benchmarks/gpu_session.sh"], cwd=ROOT, capture_output=True, text=True)
+    assert usage.returncode == 2 and "gpu_session.sh prepare" in usage.stdout

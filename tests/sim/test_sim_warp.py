@@ -128,3 +128,38 @@ def test_cgx_run_backend_warp_trains_and_evaluates_into_the_store(sim_assets, tm
     assert len(ep) == 4
     stored = json.loads(run["config_json"])["raw"]
     assert stored["profiles"]["smoke"]["backend"] == "warp"  # what `cgx eval` rebuilds the env from
+
+
+def test_env_check_backend_warp_reports_throughput_and_the_difference_from_rollout(sim_assets):
+    res = CliRunner().invoke(app, ["--set", f"assets.out={sim_assets[1]}", "env", "check", "box_push", "-n", "2",
+                                   "-k", "4", "--backend", "warp", "--device", "cpu", "--json"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.stdout)
+    assert d["backend"] == "warp" and d["env_steps_per_s"] > 0 and d["contacts_overflowed"] is False
+    assert 0 <= d["max_state_error_vs_rollout"] < 0.1  # random actions in +-1: the module doc's parting
+    assert d["cuda_graphs"] == 0  # a CPU device launches kernels one by one
+
+
+def test_a_device_that_cannot_record_a_graph_launches_one_by_one(pairs, monkeypatch):
+    """Where a CUDA graph cannot be recorded, the backend warns and steps without one: the same states."""
+    from cgx.sim.physics import warp as W
+
+    model = pairs["box_push"][0].physics.models[0]
+    plain = W.WarpPhysics([model], [0, 0], [0], 4, device="cpu", cuda_graph=False)
+
+    class NoCapture:
+        def __enter__(self):
+            raise RuntimeError("graph capture is not supported here")
+
+        def __exit__(self, *exc):
+            return False
+
+    monkeypatch.setattr(W.wp, "ScopedCapture", NoCapture)
+    with pytest.warns(RuntimeWarning, match="no CUDA graph for envs 0-1"):
+        fallback = W.WarpPhysics([model], [0, 0], [0], 4, device="cpu", cuda_graph=True)
+    assert fallback.cuda_graphs == 0 and plain.cuda_graphs == 0
+    for p in (plain, fallback):
+        p.state[:] = pairs["box_push"][1].state[:2]
+        p.ctrl[:] = 0.1
+        p.step()
+    np.testing.assert_array_equal(fallback.state_out, plain.state_out)

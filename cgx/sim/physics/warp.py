@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import warnings
 
 import mujoco
 import numpy as np
@@ -118,6 +119,20 @@ def _warm_up(g: "_Group", substeps: int) -> None:
     mjw.reset_data(g.model, g.data)
 
 
+def _capture(g: "_Group", substeps: int):
+    """The control step's launches recorded as one CUDA graph (the kernels loaded by the warm-up),
+    or None where the device cannot record one (a CPU device, a driver without graph support):
+    then the launches run one by one, slower but the same numbers, and a warning says so."""
+    try:
+        with wp.ScopedCapture() as capture:
+            _substeps(g, substeps)
+        return capture.graph
+    except Exception as err:  # noqa: BLE001  Warp raises RuntimeError or its own errors here
+        warnings.warn(f"warp: no CUDA graph for envs {g.start}-{g.end - 1} ({err}); launching kernels one by one",
+                      RuntimeWarning, stacklevel=3)
+        return None
+
+
 def _enabled(m: mujoco.MjModel, flag: str) -> bool:
     return bool(m.opt.enableflags & int(getattr(mujoco.mjtEnableBit, flag)))
 
@@ -193,9 +208,8 @@ class WarpPhysics(HostObjectParams):
             for g in self.groups:
                 _warm_up(g, self.substeps)
                 if graph:
-                    with wp.ScopedCapture() as capture:  # kernels loaded by the warm-up
-                        _substeps(g, self.substeps)
-                    g.graph = capture.graph
+                    g.graph = _capture(g, self.substeps)
+            self.cuda_graphs = sum(g.graph is not None for g in self.groups)  # groups replayed as graphs
 
     def _group(self, mjm: mujoco.MjModel, world_fields: list[dict], start: int, end: int,
                batched: tuple[str, ...], nconmax, njmax) -> _Group:
