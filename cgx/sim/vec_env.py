@@ -195,7 +195,9 @@ class CgxVecEnv(VecEnv):
 
     # ------------------------------------------------------------------ rsl_rl interface
     def set_group_weights(self, w: torch.Tensor) -> None:
-        self.group_weights = torch.as_tensor(w, dtype=torch.float32).reshape(3).clone()
+        """The weights of the scalar (logged) reward, copied to the CPU, where the groups are summed:
+        the learner hands over its tensor on its own device (a GPU's, with ``device: cuda``)."""
+        self.group_weights = torch.as_tensor(w, dtype=torch.float32).detach().to("cpu").reshape(3).clone()
 
     def get_observations(self) -> TensorDict:
         return self._obs if self.device == "cpu" else self._obs.to(self.device)

@@ -64,7 +64,11 @@ def test_contract_shapes_and_reward_groups(make):
     want = torch.zeros(6, 3, dtype=torch.float64).index_add_(1, env.term_groups, terms * env.term_weights * 0.02)
     assert torch.allclose(ex["reward_groups"].double(), want.float().double(), atol=1e-5)
     assert ex["reward_groups"][:, 2].le(0).all()  # regularisation: penalties only
-    env.set_group_weights(torch.tensor([0.2, 0.3, 0.5]))
+    learner = torch.tensor([[0.2, 0.3, 0.5]], dtype=torch.float64, requires_grad=True)  # a learner's own tensor
+    env.set_group_weights(learner)
+    with torch.no_grad():
+        learner.mul_(0)  # the env holds its own CPU float32 copy
+    assert env.group_weights.dtype == torch.float32 and env.group_weights.device.type == "cpu"
     _, rew, _, ex = env.step(torch.zeros(6, 10))
     assert torch.allclose(rew, ex["reward_groups"] @ torch.tensor([0.2, 0.3, 0.5]), atol=1e-6)
 
