@@ -12,17 +12,18 @@
 #                                      # "assets/chairs-procedural", "assets/chairs-ikea-style"]
 #
 # `measure` installs the wheels into /tmp/site, then writes to $OUT: device.txt, env_check_*.json
-# (cuda against rollout: env steps/s, the largest state difference), gpu_throughput.json (physics,
-# env, host and training samples/s at 4096 and 8192 envs, MLP and LSTM), paper_run.log and
+# (cuda against rollout: env steps/s, the largest state difference), gpu_throughput.jsonl (physics,
+# env, host and training samples/s at 4096 envs, MLP and LSTM, a line a row), paper_run.log and
 # paper-run.tar.gz (a `--profile paper` box-pushing run as far as its minutes go, exported with
 # --carry so a later session resumes it), log.txt (the steps' stderr). Each step has its own time limit, so the ones before a slow one
 # still come back. The assets travel (built here), so the machine needs none of the mesh tools.
 #
 # Knobs (a dry run on a CPU: SKIP_INSTALL=1 DEVICE=cpu CHECK_ENVS=8 CHECK_STEPS=5 SIZES=16
-# NETWORKS=mlp UPDATES=2 PAPER="--profile smoke --backend warp" PAPER_MINUTES=1 OUT=/tmp/gpu-out
-# bash benchmarks/gpu_session.sh measure): DEVICE (cuda), TASKS ("chair_transport box_push"),
-# CHECK_ENVS (4096), CHECK_STEPS (200), SIZES ("4096 8192"), NETWORKS ("mlp lstm"), UPDATES (3),
-# PAPER ("--profile paper"), PAPER_MINUTES (4), ASSETS (the config's assets.out), SKIP_INSTALL.
+# NETWORKS=mlp UPDATES=2 PAPER="--profile smoke --backend warp" BUDGET=400 OUT=/tmp/gpu-out
+# bash benchmarks/gpu_session.sh measure): DEVICE (cuda), TASKS ("box_push chair_transport"),
+# CHECK_ENVS (4096), CHECK_STEPS (100), SIZES (4096), NETWORKS ("mlp lstm"), UPDATES (3),
+# PAPER ("--profile paper"), BUDGET (540 s: the paper run gets what is left), ASSETS (the
+# config's assets.out), SKIP_INSTALL.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 WHEELS=(mujoco==4.0.1 mujoco-core==4.0.1 mujoco-warp==4.0.0 rsl-rl-lib==5.5.2 tensordict==0.15.7 pyvers==0.2.3
@@ -54,7 +55,7 @@ part() {
 }
 
 measure() {
-  local out="${OUT:?set OUT}" device="${DEVICE:-cuda}" sizes="${SIZES:-4096 8192}" nets="${NETWORKS:-mlp lstm}"
+  local out="${OUT:?set OUT}" device="${DEVICE:-cuda}" sizes="${SIZES:-4096}" nets="${NETWORKS:-mlp lstm}"
   if [ -z "${SKIP_INSTALL:-}" ]; then
     [ "$(sha256sum /tmp/warp.whl | cut -d' ' -f1)" = "$(cat .whl/small/warp.sha256)" ] \
       || { echo "/tmp/warp.whl is not the whole wheel: run the part calls first"; exit 2; }
@@ -63,30 +64,43 @@ measure() {
       .whl/small/*.whl /tmp/warp_lang-1.20.1-py3-none-manylinux_2_28_x86_64.whl || exit 2
     export PYTHONPATH="/tmp/site:$PWD${PYTHONPATH:+:$PYTHONPATH}"
   fi
-  export PYTHONUNBUFFERED=1
-  local cgx=(python3 -m cgx) tasks="${TASKS:-chair_transport box_push}" assets=()
+  export PYTHONUNBUFFERED=1 GIT_PYTHON_REFRESH=quiet  # rsl_rl imports GitPython, which wants a git binary
+  local cgx=(python3 -m cgx) tasks="${TASKS:-box_push chair_transport}" assets=()
   [ -n "${ASSETS:-}" ] && cgx+=(--set "assets.out=$ASSETS") && assets=(--assets "$ASSETS")
   (nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv || true) > "$out/device.txt" 2>&1
   python3 -c "import torch, warp, mujoco_warp; print(torch.__version__, torch.cuda.is_available(), warp.__version__)" \
     >> "$out/device.txt" 2>&1
   local log="$out/log.txt"  # every step's stderr (what comes back is at most 8 files, 2 folders deep)
-  for task in $tasks; do  # the CUDA path first: graphs, per-world fields, agreement
-    timeout 240 "${cgx[@]}" env check "$task" --backend warp --device "$device" \
-      --num-envs "${CHECK_ENVS:-4096}" --steps "${CHECK_STEPS:-200}" --json \
+  # One call may run 600 s: each step gets at most its own cap and never more than is left of
+  # BUDGET, so the paper run takes what the steps before it left, and the export always runs.
+  local deadline=$(( $(date +%s) + ${BUDGET:-540} ))
+  left() {  # left CAP RESERVE: seconds for a step, at most CAP, leaving RESERVE for the steps after it
+    local l=$(( deadline - $(date +%s) - $2 )); [ "$l" -gt "$1" ] && l=$1; [ "$l" -lt 1 ] && l=1; echo "$l"
+  }
+  for task in $tasks; do  # box first: its check compiles the CUDA kernels (the cold compile is a number too)
+    timeout "$(left 180 240)" "${cgx[@]}" env check "$task" --backend warp --device "$device" \
+      --num-envs "${CHECK_ENVS:-4096}" --steps "${CHECK_STEPS:-100}" --json \
       > "$out/env_check_$task.json" 2>> "$log"
+    echo "env check $task: exit $? at $(date +%T)" >> "$log"
   done
   # shellcheck disable=SC2086
-  timeout 300 python3 benchmarks/gpu_throughput.py --tasks $tasks --num-envs $sizes "${assets[@]}" \
-    --networks $nets --backends warp --device "$device" --updates "${UPDATES:-3}" --json \
-    > "$out/gpu_throughput.json" 2>> "$log"
-  local tmp="${TMPDIR:-/tmp}"
+  timeout "$(left 200 120)" python3 benchmarks/gpu_throughput.py --tasks $tasks --num-envs $sizes "${assets[@]}" \
+    --networks $nets --backends warp --device "$device" --updates "${UPDATES:-3}" --jsonl \
+    > "$out/gpu_throughput.jsonl" 2>> "$log"
+  echo "gpu_throughput: exit $? at $(date +%T)" >> "$log"
+  local tmp="${TMPDIR:-/tmp}" minutes
   rm -rf "$tmp/paper.sqlite" "$tmp/paper-runs" "$tmp/paper-run"
-  # shellcheck disable=SC2086
-  timeout $(( ${PAPER_MINUTES:-4} * 60 + 90 )) "${cgx[@]}" run ${PAPER:---profile paper} --task box_push \
-    --method mc+ws --seed-list 0 --no-eval --time-limit "${PAPER_MINUTES:-4}m" --db "$tmp/paper.sqlite" \
-    --runs-dir "$tmp/paper-runs" > "$out/paper_run.log" 2>&1
-  "${cgx[@]}" db export --db "$tmp/paper.sqlite" --csv "$tmp/paper-run" --carry >> "$out/paper_run.log" 2>&1 \
-    && tar -czf "$out/paper-run.tar.gz" -C "$tmp" paper-run  # `cgx db import --csv` it here, after untarring
+  minutes=$(( ($(left 100000 60)) / 60 ))  # what is left, in whole minutes, less a minute's slack
+  if [ "$minutes" -ge 1 ]; then
+    # shellcheck disable=SC2086
+    timeout $(( minutes * 60 + 45 )) "${cgx[@]}" run ${PAPER:---profile paper} --task box_push \
+      --method mc+ws --seed-list 0 --no-eval --time-limit "${minutes}m" --db "$tmp/paper.sqlite" \
+      --runs-dir "$tmp/paper-runs" > "$out/paper_run.log" 2>&1
+    "${cgx[@]}" db export --db "$tmp/paper.sqlite" --csv "$tmp/paper-run" --carry >> "$out/paper_run.log" 2>&1 \
+      && tar -czf "$out/paper-run.tar.gz" -C "$tmp" paper-run  # `cgx db import --csv` it here, after untarring
+  else
+    echo "no time left for the paper run" >> "$log"
+  fi
   ls -l "$out"
 }
 

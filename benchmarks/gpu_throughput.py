@@ -2,7 +2,7 @@
 
     python benchmarks/gpu_throughput.py [--tasks box_push chair_transport dishwasher_open]
         [--num-envs 1024 4096 8192] [--networks [mlp lstm]] [--backends warp rollout] [--device cuda]
-        [--steps 20] [--updates 3] [--assets DIR] [--json]
+        [--steps 20] [--updates 3] [--assets DIR] [--json | --jsonl]
 
 For each task, backend and env count: ``physics`` is control steps/s of the bare backend (every env
 through one control step's substeps, envs x steps / s), ``env`` the full env (terms, resets) on
@@ -108,10 +108,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--updates", type=int, default=3, help="runner updates per network (the first is left out)")
     ap.add_argument("--assets", default=None, help="asset root (default: the config's assets.out)")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--jsonl", action="store_true", help="one JSON line per row as it is measured (no ratios)")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
-    rows = [measure(t, b, n, args.networks, args.device, args.steps, args.updates, args.assets)
-            for t in args.tasks for n in args.num_envs for b in args.backends]
+    rows = []
+    for t in args.tasks:
+        for n in args.num_envs:
+            for b in args.backends:
+                rows.append(measure(t, b, n, args.networks, args.device, args.steps, args.updates, args.assets))
+                if args.jsonl:  # each row as it is measured: a run killed at its time limit keeps the rows before
+                    print(json.dumps(rows[-1]), flush=True)
+    if args.jsonl:
+        return 0
     by = {(r["task"], r["num_envs"], r["backend"]): r for r in rows}
     for r in rows:
         ref = by.get((r["task"], r["num_envs"], "rollout"))

@@ -143,6 +143,22 @@ def _backend_grid(cfg, sel: RunSelection) -> list[str]:
     return [f"profiles.{profile}.backend={sel.backend}"]
 
 
+def _check_devices(specs, executor: str) -> None:
+    """A profile on a CUDA device (``paper``) needs one here, before any run is registered; a
+    scheduler's executors run elsewhere and are not checked."""
+    if executor != "local":
+        return
+    need = {(s.profile, s.config().profiles[s.profile].device) for s in specs}
+    cuda = sorted((p, d) for p, d in need if d.startswith("cuda"))
+    if cuda:
+        import torch
+
+        if not torch.cuda.is_available():
+            p, d = cuda[0]
+            raise CgxError(f"profile {p}: device {d!r} (profiles.{p}.device), and this machine has no CUDA device: "
+                           f"run it on a GPU, or --set profiles.{p}.device=cpu with --backend rollout")
+
+
 @user_errors
 def _run(ctx, sel: RunSelection, opts: RunOptions):
     from cgx.experiments.executors import EXECUTORS, execute
@@ -183,6 +199,7 @@ def _run(ctx, sel: RunSelection, opts: RunOptions):
             console.print(f"{len(rows)} runs (dry run: nothing written)")
         return
 
+    _check_devices(specs, opts.executor)
     _ensure_assets(specs)
 
     from cgx.experiments.progress import SweepProgress

@@ -121,7 +121,10 @@ def seed_everything(seed: int) -> None:
 
 
 def _rng_state() -> dict:
-    return {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "random": random.getstate()}
+    """The generators a resumed run continues: torch's (and each CUDA device's, where a learner on a
+    GPU draws its action noise and minibatch order), numpy's and Python's."""
+    cuda = torch.cuda.get_rng_state_all() if torch.cuda.is_available() and torch.cuda.is_initialized() else None
+    return {"torch": torch.get_rng_state(), "numpy": np.random.get_state(), "random": random.getstate(), "cuda": cuda}
 
 
 def _set_rng_state(state: dict | None) -> None:
@@ -130,6 +133,8 @@ def _set_rng_state(state: dict | None) -> None:
     torch.set_rng_state(state["torch"])
     np.random.set_state(state["numpy"])
     random.setstate(state["random"])
+    if state.get("cuda") is not None and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["cuda"])
 
 
 def build_env(task: str, cfg: Any, num_envs: int, seed: int, env_factory: Callable | None = None, **overrides: Any):

@@ -122,8 +122,8 @@ def roundtrip_error(policy: Any, paths: dict[str, Path], observations: Sequence[
     err = {"torchscript": 0.0, "onnx": 0.0}
     with torch.inference_mode():
         for obs in observations:
-            ref = policy(obs, stochastic_output=False).float().numpy()
-            x = flat_obs(policy, obs)
+            ref = policy(obs, stochastic_output=False).float().cpu().numpy()
+            x = flat_obs(policy, obs).cpu()  # the exported files run on the CPU, the policy where it was trained
             a_jit = jit(x).numpy()
             a_onnx = onnx_step(x.numpy())
             err["torchscript"] = max(err["torchscript"], float(np.abs(a_jit - ref).max()))

@@ -70,7 +70,7 @@ def goal_rollout(env, policy, goals, robot_pose, object_yaw: float = 0.0) -> tup
         for j, i in enumerate(torch.as_tensor(eps.get("env_ids", [])).long().tolist()):
             if alive[i]:
                 outcome[i] = outcome_names([eps["outcome"][j]], names)[0]
-        alive.logical_and_(~torch.as_tensor(dones).bool())
+        alive.logical_and_(~torch.as_tensor(dones).bool().cpu())
         record(step)  # only envs still in their first episode (the ended ones hold a reset state)
         return not bool(alive.any()) or step >= limit
 

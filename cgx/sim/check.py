@@ -92,8 +92,8 @@ def random_rollout(env: Any, steps: int, seed: int = 0, block: int = 10, progres
         "raw_replay_steps_per_s": replay_sps,
         "ratio_replay": env_sps / replay_sps if physics else None,
         "max_state_error_vs_rollout": state_error if reference is not None else None,
-        # warp: how many structure groups replay their step as a CUDA graph, and whether the last
-        # step found more contacts than a world has room for (then raise nconmax)
+        # warp: how many structure groups replay their step as a CUDA graph, and whether a world
+        # dropped contacts or constraint rows in the check (then raise nconmax / njmax)
         "cuda_graphs": getattr(env.physics, "cuda_graphs", None) if physics else None,
-        "contacts_overflowed": env.physics.contacts_overflowed() if hasattr(env.physics, "contacts_overflowed") else None,
+        "overflowed": env.physics.overflowed() if hasattr(getattr(env, "physics", None), "overflowed") else None,
     }

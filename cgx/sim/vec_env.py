@@ -219,6 +219,7 @@ class CgxVecEnv(VecEnv):
         any_bad = bool(bad_np.any())
         if any_bad:
             self.state[bad_np] = nb["default_states"][bad_np]
+            self.physics.reset_solver(np.flatnonzero(bad_np))
             contact[bad_np] = False
             st = np.ascontiguousarray(self.state.T)
         self._contact_np = contact
@@ -371,7 +372,7 @@ class CgxVecEnv(VecEnv):
 
     def reset(self) -> tuple[TensorDict, dict]:
         self.reset_with(torch.arange(self.num_envs))
-        return self._obs, {}
+        return self.get_observations(), {}
 
     def reset_with(self, env_ids: torch.Tensor | None = None, *, goals: torch.Tensor | None = None,
                    robot_pose: torch.Tensor | None = None, object_yaw: torch.Tensor | None = None,
@@ -384,7 +385,7 @@ class CgxVecEnv(VecEnv):
         ``robot_pose`` (n, 3) base x, y, yaw; ``object_yaw`` (n,); ``arm_q`` (n, 6) arm joints;
         ``contact_index`` (n,) which contact candidate is the exploration target;
         ``friction`` (n,), ``mass`` (n,) object friction coefficient and mass (kg).
-        Returns the new observations (all envs). Used by the resets in ``step``, by tests and by the
+        Returns the new observations (all envs, on the env's device). Used by the resets in ``step``, by tests and by the
         qualitative ``goals`` report (fixed poses, goals on a circle).
 
         Sampling: the env's seeded torch generator, one call for all the uniforms a reset needs
@@ -393,8 +394,9 @@ class CgxVecEnv(VecEnv):
         and atan2). The writes go through numpy views of the buffers (a torch advanced-index write
         costs ~8 us): a reset step stays cheap.
         """
-        return self._reset_with(env_ids, goals=goals, robot_pose=robot_pose, object_yaw=object_yaw, arm_q=arm_q,
-                                contact_index=contact_index, friction=friction, mass=mass)
+        self._reset_with(env_ids, goals=goals, robot_pose=robot_pose, object_yaw=object_yaw, arm_q=arm_q,
+                         contact_index=contact_index, friction=friction, mass=mass)
+        return self.get_observations()  # on the env's device, as step's
 
     def _reset_with(self, env_ids: torch.Tensor | None = None, **kw: Any) -> TensorDict:
         """:meth:`reset_with`; ``rows_current``: only the reset envs' derived rows are recomputed."""

@@ -197,18 +197,18 @@ def test_benchmarks_gpu_session_dry_run_on_the_cpu(box_assets, tmp_path):
     out.mkdir()
     env = os.environ | {"SKIP_INSTALL": "1", "DEVICE": "cpu", "TASKS": "box_push", "CHECK_ENVS": "2",
                         "CHECK_STEPS": "2", "SIZES": "2", "NETWORKS": "mlp", "UPDATES": "2",
-                        "PAPER": "--profile smoke --backend warp", "PAPER_MINUTES": "1", "ASSETS": str(box_assets),
+                        "PAPER": "--profile smoke --backend warp", "BUDGET": "400", "ASSETS": str(box_assets),
                         "OUT": str(out), "TMPDIR": str(tmp_path),
                         "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     res = subprocess.run(["bash", "benchmarks/gpu_session.sh", "measure"], cwd=ROOT, env=env, capture_output=True,
                          text=True, timeout=600)
     assert res.returncode == 0, res.stdout + res.stderr
     sent = sorted(p.name for p in out.iterdir())
-    assert sent == ["device.txt", "env_check_box_push.json", "gpu_throughput.json", "log.txt", "paper-run.tar.gz",
+    assert sent == ["device.txt", "env_check_box_push.json", "gpu_throughput.jsonl", "log.txt", "paper-run.tar.gz",
                     "paper_run.log"]
     check = json.loads((out / "env_check_box_push.json").read_text())
     assert check["backend"] == "warp" and check["num_envs"] == 2 and check["max_state_error_vs_rollout"] is not None
-    (row,) = json.loads((out / "gpu_throughput.json").read_text())
+    (row,) = [json.loads(line) for line in (out / "gpu_throughput.jsonl").read_text().splitlines()]
     assert row["backend"] == "warp" and row["train_sps_mlp"] > 0
     assert "1 trained" in (out / "paper_run.log").read_text()
     with tarfile.open(out / "paper-run.tar.gz") as tar:

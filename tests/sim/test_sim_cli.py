@@ -85,3 +85,20 @@ def test_env_check_reports_the_replay_ratio(sim_assets):
     d = json.loads(res.stdout)
     assert d["raw_replay_steps_per_s"] > 0
     assert d["ratio_replay"] == pytest.approx(d["env_steps_per_s"] / d["raw_replay_steps_per_s"])
+
+
+def test_a_cuda_profile_without_a_gpu_is_one_line_error(tmp_path, monkeypatch):
+    """`--profile paper` runs on cuda: without one, exit 2 before anything is written."""
+    import torch
+
+    from cgx.cli import app
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    monkeypatch.chdir(tmp_path)
+    res = CliRunner().invoke(app, ["run", "--task", "box_push", "--method", "mc+ws", "--profile", "paper", "--seeds", "1"])
+    assert res.exit_code == 2, res.output
+    assert "profile paper: device 'cuda' (profiles.paper.device), and this machine has no CUDA device" in res.output
+    assert not list(tmp_path.iterdir())  # no store, no run folder
+    res = CliRunner().invoke(app, ["run", "--task", "box_push", "--method", "mc+ws", "--profile", "paper", "--seeds", "1",
+                                   "--dry-run"])
+    assert res.exit_code == 0 and "1 runs (dry run" in res.output  # the plan and hashes need no GPU

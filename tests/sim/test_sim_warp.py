@@ -67,7 +67,7 @@ def test_warp_steps_as_rollout(pairs, task):
         assert torch.equal(dw, dr)
         assert torch.equal(ew["episodes"]["outcome"], er["episodes"]["outcome"])
         assert np.array_equal(warp._contact_np, ref._contact_np)
-    assert not warp.physics.contacts_overflowed()
+    assert not warp.physics.overflowed()
 
 
 def test_chairs_of_one_structure_are_worlds_of_one_model(pairs):
@@ -135,7 +135,7 @@ def test_env_check_backend_warp_reports_throughput_and_the_difference_from_rollo
                                    "-k", "4", "--backend", "warp", "--device", "cpu", "--json"])
     assert res.exit_code == 0, res.output
     d = json.loads(res.stdout)
-    assert d["backend"] == "warp" and d["env_steps_per_s"] > 0 and d["contacts_overflowed"] is False
+    assert d["backend"] == "warp" and d["env_steps_per_s"] > 0 and d["overflowed"] is False
     assert 0 <= d["max_state_error_vs_rollout"] < 0.1  # random actions in +-1: the module doc's parting
     assert d["cuda_graphs"] == 0  # a CPU device launches kernels one by one
 
@@ -163,3 +163,28 @@ def test_a_device_that_cannot_record_a_graph_launches_one_by_one(pairs, monkeypa
         p.ctrl[:] = 0.1
         p.step()
     np.testing.assert_array_equal(fallback.state_out, plain.state_out)
+
+
+def test_a_failed_env_starts_its_solver_afresh(pairs):
+    """A NaN warm start fails a world at every step (MuJoCo Warp starts its solver from it);
+    ``reset_solver``, which the env calls for the envs it resets after a physics failure, clears it."""
+    from cgx.sim.physics.warp import WarpPhysics
+
+    env = pairs["box_push"][0]
+    model = env.physics.models[0]
+    start = pairs["box_push"][1].state[:2].copy()
+    start[:, env.info.s_qpos + env.info.obj_qpos[2]] -= 1e-5  # the object in contact: constraint rows
+    kept, cleared = (WarpPhysics([model], [0, 0], [0], 4, device="cpu") for _ in range(2))
+    for p in (kept, cleared):
+        w = p.groups[0].data.qacc_warmstart.numpy()
+        w[1] = np.nan
+        p.groups[0].data.qacc_warmstart.assign(w)
+        p.state[:], p.ctrl[:] = start, 0.0
+        p.step()
+        assert np.isfinite(p.state_out[0]).all() and not np.isfinite(p.state_out[1]).all()
+    cleared.reset_solver(np.array([1]))
+    for p in (kept, cleared):
+        p.state[:] = start  # the env's reset of the failed env
+        p.step()
+    assert np.isfinite(cleared.state_out).all()
+    assert not np.isfinite(kept.state_out[1]).all()  # what the env saw before reset_solver existed

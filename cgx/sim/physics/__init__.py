@@ -48,6 +48,11 @@ class Physics(Protocol):
     def step(self) -> None:
         """Every env through the substeps from ``state`` with ``ctrl``, into ``state_out``, ``sens_out``."""
 
+    def reset_solver(self, ids: np.ndarray) -> None:
+        """Forget what the simulator carries between steps for envs ``ids`` besides their state (the
+        constraint solver's warm start): the env reset them after a physics failure, and a NaN warm
+        start would fail them again at once."""
+
     def bind_object_params(self, body_index: Any, geom_index: list) -> None:
         """Which bodies' mass and inertia, and which of each env's geoms' friction, the resets write."""
 

@@ -65,6 +65,10 @@ class RolloutPhysics(HostObjectParams):
                                  nstep=self.substeps, initial_warmstart=None, state=self.state_out[s:e],
                                  sensordata=self.sens_out[s:e], chunk_size=None)
 
+    def reset_solver(self, ids: np.ndarray) -> None:
+        """Nothing to forget: native MuJoCo starts its solver from the better of the warm start and
+        the unconstrained acceleration, and resets an env whose acceleration goes bad itself."""
+
     def close(self) -> None:
         if self.rollout is not None:
             self.rollout.close()

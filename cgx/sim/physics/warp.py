@@ -54,6 +54,9 @@ _VISUAL_MESH = ("mesh_", "nmesh", "bvh_", "nbvh")
 # (MuJoCo Warp's own estimate, 48, overflowed on chairs); constraint rows: 4 a contact (condim 3,
 # pyramidal cone) and the joint limits
 NCONMAX = 64
+# the overflow flags that mean dropped physics (contacts, constraint rows, collision buffers), not
+# a solver that ran to its iteration limit
+_DROPS = int(mjw.OverflowType.ALL & ~(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS))
 # fields only a feature the scene leaves off reads: (field, the MuJoCo enable flag of that feature)
 _OFF_FEATURE = {"dof_length": "mjENBL_SLEEP"}  # a velocity weight of sleeping islands
 
@@ -215,6 +218,7 @@ class WarpPhysics(HostObjectParams):
                batched: tuple[str, ...], nconmax, njmax) -> _Group:
         n = end - start
         model = mjw.put_model(mjm, batch_sizes={f: n for f in batched})
+        model.opt.warn_overflow = 0  # reported by overflowed(), not printed
         for f in batched:
             getattr(model, f).assign(np.stack([wf[f][0] for wf in world_fields]))
         nconmax = nconmax or NCONMAX
@@ -239,10 +243,23 @@ class WarpPhysics(HostObjectParams):
                 self.state_out[s:e] = g.state_out.numpy().transpose(1, 0, 2)
                 self.sens_out[s:e] = g.sens_out.numpy().transpose(1, 0, 2)
 
-    def contacts_overflowed(self) -> bool:
-        """Whether a group's last step found more contacts than its worlds have room for (MuJoCo
-        Warp then drops the rest: raise ``nconmax``)."""
-        return any(int(g.data.nacon.numpy()[0]) > g.data.naconmax for g in self.groups)
+    def reset_solver(self, ids: np.ndarray) -> None:
+        """Zero the warm start of envs ``ids``: MuJoCo Warp starts its solver from the warm start
+        wherever a world has constraints, without native MuJoCo's check against the unconstrained
+        acceleration, so a NaN one would fail the env again every step after its reset."""
+        for g in self.groups:
+            rows = ids[(ids >= g.start) & (ids < g.end)] - g.start
+            if rows.size:
+                w = g.data.qacc_warmstart.numpy()
+                w[rows] = 0.0
+                g.data.qacc_warmstart.assign(w)
+
+    def overflowed(self) -> bool:
+        """Whether any world has dropped contacts or constraint rows since construction (MuJoCo
+        Warp's per-world overflow flags, which stay set; its solver's iteration limits aside):
+        raise ``nconmax`` or ``njmax``. Its own printed warnings are off (``opt.warn_overflow``),
+        since they would land in the middle of ``--json`` output."""
+        return any(bool((g.data.overflow.numpy() & _DROPS).any()) for g in self.groups)
 
     # ------------------------------------------------------------ randomised object parameters
     # The host models hold them (HostObjectParams); each group's device rows mirror its worlds'.
