@@ -273,7 +273,8 @@ def _run(ctx, sel: RunSelection, opts: RunOptions):
 
 
 @user_errors
-def _eval(ctx, run_ids, task, method, variant, seed, checkpoint, episodes, stochastic, num_envs, db, as_json):
+def _eval(ctx, run_ids, task, method, variant, seed, checkpoint, episodes, stochastic, num_envs, db, as_json,
+          device=None):
     from cgx.experiments.evaluate import evaluate_run
 
     with _existing_store(ctx, db) as store:
@@ -284,7 +285,7 @@ def _eval(ctx, run_ids, task, method, variant, seed, checkpoint, episodes, stoch
         out = []
         for run in track(runs, description="evaluating", console=console, disable=as_json):
             res = evaluate_run(store, run, checkpoint=checkpoint, episodes=episodes,
-                               deterministic=(False if stochastic else None), num_envs=num_envs)
+                               deterministic=(False if stochastic else None), num_envs=num_envs, device=device)
             key = "/".join(x for x in (run["task"], run["method"], run["variant"], f"seed{run['seed']}") if x)
             out.append({"key": key} | res)
             if not as_json:
@@ -514,9 +515,12 @@ def register(app: typer.Typer) -> None:
         num_envs: Optional[int] = typer.Option(None, "--num-envs", help="Parallel envs (default: min(episodes, profile num_envs))."),
         db: Optional[Path] = typer.Option(None, "--db", help="Results store (default: paths.db)."),
         as_json: bool = typer.Option(False, "--json"),
+        device: Optional[str] = typer.Option(None, "--device", help="Where the env and policy run (default: the "
+                                             "run's profile's; cpu evaluates a GPU-trained run here)."),
     ) -> None:
         """Evaluate stored runs: exactly N episodes per run, one store row per episode (replacing that checkpoint's previous evaluation)."""
-        _eval(ctx, run_ids, task, method, variant, seed, checkpoint, episodes, stochastic, num_envs, db, as_json)
+        _eval(ctx, run_ids, task, method, variant, seed, checkpoint, episodes, stochastic, num_envs, db, as_json,
+              device)
 
     def status(
         ctx: typer.Context,

@@ -10,6 +10,8 @@ seeded generator) the same (config, seed, thread count) gives identical rows.
 
 from __future__ import annotations
 
+import dataclasses
+
 import json
 import math
 from typing import Any, Callable
@@ -90,17 +92,26 @@ def collect_episodes(env: Any, policy: Any, episodes: int, deterministic: bool =
 
 def evaluate_run(store: Store, run: dict, *, checkpoint: int | None = None, episodes: int | None = None,
                  deterministic: bool | None = None, num_envs: int | None = None,
-                 env_factory: Callable | None = None, config: Config | None = None) -> dict:
+                 env_factory: Callable | None = None, config: Config | None = None,
+                 device: str | None = None) -> dict:
     """Evaluate a stored run's checkpoint (default: its newest) and replace its episode rows.
 
     Episodes default to the run's profile ``eval_episodes``; the env is seeded with
     ``seed + evaluation.seed_offset``; envs = min(episodes, the profile's num_envs) unless given.
     ``config``: the run's stored config already parsed (``cgx run``'s spec); else it is parsed from
-    the row. Returns {"run_id", "checkpoint", "episodes", "success_rate", "deterministic"}.
+    the row. ``device``: where the env and the policy run instead of the profile's (a run trained on
+    a GPU, evaluated on a CPU; the device is not part of a run's identity). Returns {"run_id",
+    "checkpoint", "episodes", "success_rate", "deterministic"}.
     """
     stored = json.loads(run["config_json"])
     cfg = config if config is not None else from_raw(stored["raw"], stored.get("source", "<store>"))
     prof = cfg.profiles[cfg.profile]
+    if device is not None and device != prof.device:
+        prof = dataclasses.replace(prof, device=device)
+        cfg = dataclasses.replace(cfg, profiles=cfg.profiles | {cfg.profile: prof})
+    if prof.device.startswith("cuda") and not torch.cuda.is_available():
+        raise CgxError(f"run {run['id']}: profile {cfg.profile} runs on {prof.device!r}, and this machine has no "
+                       "CUDA device: cgx eval --device cpu")
     checkpoint, checkpoint_file = pick_checkpoint(ck.list_checkpoints(run["run_dir"]), checkpoint, f"run {run['id']}",
                                                   run["run_dir"], hint=" to evaluate")
     episodes = int(episodes or prof.eval_episodes)

@@ -215,3 +215,29 @@ def test_status_without_a_store_is_a_clear_error(here):
 def test_help_renders(command):
     res = cgx(*command, "--help")
     assert res.exit_code == 0 and "Usage" in res.output, res.output
+
+
+def test_a_run_trained_on_a_gpu_evaluates_here_with_device_cpu(here, monkeypatch):
+    """The device is not a run's identity: a run whose profile ran on cuda evaluates on a CPU with
+    --device cpu; without it, a machine with no GPU gets a one-line error and no rows change."""
+    import sqlite3
+
+    import torch
+
+    cfg = write_config(here, eval_episodes=4)
+    res = cgx("-c", str(cfg), "run", "--task", "toy_push", "--method", "ppo", "--seeds", "1", "--profile", "smoke")
+    assert res.exit_code == 0, res.output
+    with sqlite3.connect("results.sqlite") as db:  # as if trained on a GPU
+        (raw,) = db.execute("select config_json from runs").fetchone()
+        stored = json.loads(raw)
+        stored["raw"]["profiles"]["smoke"]["device"] = "cuda"
+        db.execute("update runs set config_json = ?", (json.dumps(stored),))
+    before = _episode_rows(here / "results.sqlite")
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    res = cgx("-c", str(cfg), "eval", "--run", "1")
+    assert res.exit_code == 2 and "run 1: profile smoke runs on 'cuda', and this machine has no CUDA device: " \
+                                  "cgx eval --device cpu" in res.output
+    assert _episode_rows(here / "results.sqlite") == before
+    res = cgx("-c", str(cfg), "eval", "--run", "1", "--device", "cpu", "--episodes", "3")
+    assert res.exit_code == 0, res.output
+    assert len(_episode_rows(here / "results.sqlite")) == 3  # that checkpoint's evaluation replaced
