@@ -371,8 +371,7 @@ class CgxVecEnv(VecEnv):
         return episodes.episode_records(self, ids)
 
     def reset(self) -> tuple[TensorDict, dict]:
-        self.reset_with(torch.arange(self.num_envs))
-        return self.get_observations(), {}
+        return self.reset_with(torch.arange(self.num_envs)), {}
 
     def reset_with(self, env_ids: torch.Tensor | None = None, *, goals: torch.Tensor | None = None,
                    robot_pose: torch.Tensor | None = None, object_yaw: torch.Tensor | None = None,
