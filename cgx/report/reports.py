@@ -22,7 +22,7 @@ from cgx.report import figures, stats, tables
 from cgx.report.names import PROPOSED, label, outcome_name, task_name
 from cgx.store import Selection, Store
 from cgx.store.reader import GROUP, describe, extras_column, group_key, groups_in_order, task_key, tasks_in_order
-from cgx.store.thin import EPISODE_GROUP, curve_metric_names, curve_updates
+from cgx.store.thin import EPISODE_GROUP, curve_metric_names, on_curve
 
 # fig5's outcome order (the paper's figure): success, then the failure modes it discusses;
 # collision (cgx's addition) only where it occurred.
@@ -252,8 +252,17 @@ def build_curves(store: Store, sel: Selection) -> Report:
     """Success rate and each group's return against samples. The group return is the env's
     episode sum (``log/Episode_Group/<g>``, mean over the episodes that ended in the update) where
     logged, else the mean per-step group reward (``reward/<g>``). At most CURVE_POINTS updates
-    per curve (:func:`curve_updates`)."""
+    per run (:func:`on_curve`: the rows an export for the reports keeps, so a store imported from
+    one draws the same curves as the store it came from). Finished runs only, where there are any."""
     m = store.metrics(sel, names=curve_metric_names())
+    notes = []
+    runs = store.runs(sel, need="metrics")
+    unfinished = runs.loc[runs["status"] != "finished", "run_id"]
+    if len(unfinished) < len(runs):  # a run still training (or carried) would pull the early updates' mean
+        m = m[~m["run_id"].isin(unfinished)]
+        if len(unfinished):
+            notes.append("unfinished runs are left out of the curves: " + ", ".join(map(str, sorted(unfinished))))
+    m = m[on_curve(m)]
     present = set(m["name"])
     metrics = ["success_rate"] if "success_rate" in present else []
     for g in WEIGHT_GROUPS:
@@ -271,7 +280,6 @@ def build_curves(store: Store, sel: Selection) -> Report:
     data = pd.concat([g.mean().rename("mean"), g.std(ddof=1).rename("std"), g.count().rename("n_seeds")],
                      axis=1).reset_index()
     data = data.rename(columns={"name": "metric"})
-    data = data[data["update"].isin(curve_updates(data["update"].unique()))]
     if use_samples:
         xs = m[m["name"] == "samples"].groupby(GROUP + ["update"])["value"].mean().rename("x").reset_index()
         data = data.merge(xs, on=GROUP + ["update"], how="left")
@@ -290,7 +298,7 @@ def build_curves(store: Store, sel: Selection) -> Report:
         n = f"{s.min()}" if s.min() == s.max() else f"{s.min()}-{s.max()}"
         subs[t] = f"profile {m['profile'].iloc[0]} · {n} seed{'s' if s.max() > 1 else ''} · mean ± std over seeds"
     fig = figures.curves(data, metrics, "samples" if use_samples else "update", subs)
-    notes = _missing_tasks(sel, list(m["task"].unique()))
+    notes += _missing_tasks(sel, list(m["task"].unique()))
     if not use_samples:
         notes.append("no 'samples' metric in the store: curves are against the update index")
     return Report("curves", data, fig, notes=notes)

@@ -35,6 +35,22 @@ def curve_metric_names() -> list[str]:
     return ["success_rate", "samples"] + [f"{p}{g}" for g in GROUP_NAMES for p in (EPISODE_GROUP, "reward/")]
 
 
+def on_curve(metrics: pd.DataFrame) -> np.ndarray:
+    """Which rows of a metrics table (run_id, update, name, ...) a training curve shows: the curve
+    metrics at the updates :func:`curve_updates` keeps of *that run's* curve rows (boolean, per row).
+
+    Per run, not over the union of the runs: an exported run holds only its kept updates already,
+    and a union that mixes it with a run trained here (every update) would decimate on another grid
+    and drop the exported run's points."""
+    curve = metrics["name"].isin(curve_metric_names()).to_numpy()
+    run, update = metrics["run_id"].to_numpy(), metrics["update"].to_numpy()
+    keep = np.zeros(len(metrics), dtype=bool)
+    for r in np.unique(run[curve]):  # one pass per run, not per row
+        rows = curve & (run == r)
+        keep[rows] = np.isin(update[rows], curve_updates(np.unique(update[rows])))
+    return keep
+
+
 def report_metric(names: pd.Series) -> pd.Series:
     """Which metric names any report reads (the curves', the weights, the heads' spreads, the
     hook-to-target distance): boolean, per row."""
@@ -44,17 +60,13 @@ def report_metric(names: pd.Series) -> pd.Series:
 
 def thin_for_reports(metrics: pd.DataFrame) -> pd.DataFrame:
     """The rows of a metrics table (run_id, update, name, value) that the reports read: the curve
-    metrics at the updates :func:`curve_updates` shows and every ``weight/*`` row (the schedule's
+    metrics at the updates :func:`on_curve` shows and every ``weight/*`` row (the schedule's
     knots are found across runs), plus every ``loss/adv_std/*`` row (each head's advantage spread,
     which with the weights gives each group's say in the update: reports/diagnostics/head_say.py)
     and every ``log/Metrics/ee_target_distance`` row (with those two, what ``cgx report course``
     bins). About 16 % of the table for 1200-update chair runs (weights and spreads are most of it),
     small enough to commit, and an import of it gives the same curves.csv and schedule.csv as the
     whole table."""
-    curve = metrics["name"].isin(curve_metric_names())
     keep = (metrics["name"].str.startswith(("weight/", "loss/adv_std/"))
-            | (metrics["name"] == "log/Metrics/ee_target_distance")).to_numpy().copy()
-    for _, idx in metrics[curve].groupby("run_id").groups.items():
-        rows = metrics.loc[idx]
-        keep[metrics.index.get_indexer(idx[rows["update"].isin(curve_updates(rows["update"].unique()))])] = True
+            | (metrics["name"] == "log/Metrics/ee_target_distance")).to_numpy() | on_curve(metrics)
     return metrics[keep]

@@ -145,6 +145,26 @@ def test_curves_mean_and_std_over_seeds(synth_db, tmp_path):
     assert np.allclose(ret["mean"], 10.0 * ret["update"] + 1.0) and np.allclose(ret["std"], 1.0)
 
 
+def test_curves_leave_out_an_unfinished_run(tmp_path):
+    """A run still training (or carried to another machine) would pull the mean of the updates it
+    has reached; the curves show the finished runs and name the one left out."""
+    db = write_sql(tmp_path / "r.sqlite", {("box_push", "ppo", ""): [counts(10), counts(10)]}, dishwasher=False)
+    conn = sqlite3.connect(db)
+    rid = conn.execute("INSERT INTO runs (task, method, variant, seed, profile, config_json, config_hash, status,"
+                       " updates, total_updates) VALUES ('box_push', 'ppo', '', 2, 'cpu', '{}', 'h2', 'running',"
+                       " 2, ?)", (UPDATES,)).lastrowid
+    conn.executemany("INSERT INTO metrics VALUES (?,?,?,?)",
+                     [(rid, u, k, 9.0) for u in range(2) for k in ("success_rate", "samples")])
+    conn.commit()
+    conn.close()
+    out = tmp_path / "o"
+    r = report("curves", db, out)
+    df = pd.read_csv(out / "curves.csv")
+    s = df[df["metric"] == "success_rate"].sort_values("update")
+    assert np.allclose(s["mean"], 0.05 * s["update"] + 0.01) and (s["n_seeds"] == 2).all()  # seeds 0-1 only
+    assert f"left out of the curves: {rid}" in " ".join(r.output.split())
+
+
 def test_schedule_from_metrics(synth_db, tmp_path):
     out = tmp_path / "o"
     report("schedule", synth_db, out)
@@ -430,7 +450,9 @@ def test_groups_sort_plain_methods_first_then_each_variant_as_a_block():
 
 def test_a_thin_export_imports_to_the_same_curves_and_schedule(tmp_path):
     """`cgx db export --for-reports` keeps a fraction of the metrics; a store imported from it gives the
-    curves and schedule the whole store gives (500 updates: the curves are decimated every 3rd)."""
+    curves and schedule the whole store gives (500 updates: the curves are decimated every 3rd). As
+    in training, no episode ends in the first updates, so the plotted metrics start at update 3 while
+    `samples` starts at 1: the curves keep each run's own grid, not one of the plotted updates."""
     from cgx.store import Store
 
     full = tmp_path / "full.sqlite"
@@ -445,6 +467,8 @@ def test_a_thin_export_imports_to_the_same_curves_and_schedule(tmp_path):
                         "log/Episode_Group/task": float(u + seed), "reward/exploration": 0.1 * seed,
                         "weight/task": 0.1 + 0.65 * w, "weight/exploration": 0.75 - 0.74 * w,
                         "loss/adv_std/task": 2.0 / u, "log/Metrics/ee_target_distance": 3.0 - u / 250}
+                if u < 3:
+                    del vals["success_rate"], vals["log/Episode_Group/task"], vals["reward/exploration"]
                 s.record_update(rid, u, vals, samples=1024 * u, samples_per_s=1.0, train_seconds=float(u))
             s.finish_run(rid)
     exp = runner.invoke(app, ["db", "export", "--db", str(full), "--csv", str(tmp_path / "thin"), "--for-reports"])
