@@ -153,13 +153,23 @@ paths:
 # label figures show after the method ("": the method alone, the setting named in the heading).
 selections:
   headline:
-    description: "box pushing, every method at exploration-led-capped, five seeds"
+    # One failure handling for every method (no head bootstrapped at failures, the paper's maths)
+    # and the paper's MC. A scalar critic has no head to bootstrap, so PPO and PPO+WS at
+    # exploration-led-capped are the runs they would train at capped-no-failure-bootstrap.
+    description: "box pushing: no failure bootstrap for any method, the paper's MC, exploration-led weights for the rest"
     tasks: [box_push]
-    variants: [exploration-led-capped]
-    reports: [fig5, fig5-stacked, table, runs, stats, schedule]
-    labels: {exploration-led-capped: ""}
+    variants: [capped-no-failure-bootstrap, ppo=exploration-led-capped, ppo+ws=exploration-led-capped, mc=paper-mc-capped]
+    reports: [fig5, fig5-stacked, table, runs, stats, schedule, curves]
+    labels: {capped-no-failure-bootstrap: "", exploration-led-capped: "", paper-mc-capped: ""}
+  headline-sampled:
+    description: "the headline's runs, evaluated with sampled actions"
+    tasks: [box_push]
+    variants: [capped-no-failure-bootstrap, ppo=exploration-led-capped, ppo+ws=exploration-led-capped, mc=paper-mc-capped]
+    stochastic: true
+    reports: [fig5, table]
+    labels: {capped-no-failure-bootstrap: "", exploration-led-capped: "", paper-mc-capped: ""}
   capped:
-    description: "box pushing at exploration-led-capped (the headline's setting)"
+    description: "box pushing at exploration-led-capped (the multi-critic methods bootstrap task and regularisation at failures)"
     tasks: [box_push]
     variants: [exploration-led-capped]
     reports: [fig5, stats, runs]
@@ -199,15 +209,6 @@ selections:
     variants: [capped-no-failure-bootstrap, ppo=exploration-led-capped, ppo+ws=exploration-led-capped]
     reports: [fig5, table, runs]
     labels: {capped-no-failure-bootstrap: "", exploration-led-capped: ""}
-  box-symmetric:
-    # The box comparison with the same failure handling for every method (no head bootstrapped at
-    # failures) and the paper's MC: the headline once MC (paper-mc-capped) and MC+WS (no exp.) have
-    # their seeds here.
-    description: "box pushing: no failure bootstrap for any method, the paper's MC, exploration-led weights for the rest"
-    tasks: [box_push]
-    variants: [capped-no-failure-bootstrap, ppo=exploration-led-capped, ppo+ws=exploration-led-capped, mc=paper-mc-capped]
-    reports: [fig5, table, runs, stats]
-    labels: {capped-no-failure-bootstrap: "", exploration-led-capped: "", paper-mc-capped: ""}
   paper-weights:
     description: "box pushing, every method at the paper's weights and the cpu profile's 600 updates (no ablation)"
     tasks: [box_push]
