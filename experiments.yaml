@@ -202,13 +202,15 @@ selections:
     reports: [fig5, table, runs]
     labels: {chair-sharp-no-failure-bootstrap-long: ""}
   capped-no-failure-bootstrap:
-    # A scalar critic has no head to bootstrap: PPO and PPO+WS at exploration-led-capped are the runs
-    # they would train here (another config hash, the same numbers).
-    description: "box pushing, exploration-led-capped without a multi-critic head bootstrapped at failures"
+    # This setting's own runs: the headline's MC+WS and MC+WS (no exp.) beside the PPO and PPO+WS
+    # retrained here (every seed with a sampled-action evaluation; the headline's PPO and PPO+WS at
+    # exploration-led-capped lost some checkpoints).
+    description: "box pushing at capped-no-failure-bootstrap alone: MC+WS, MC+WS (no exp.), and PPO and PPO+WS trained at it"
     tasks: [box_push]
-    variants: [capped-no-failure-bootstrap, ppo=exploration-led-capped, ppo+ws=exploration-led-capped]
+    methods: [ppo, ppo+ws, mc+ws, mc+ws-noexp]
+    variants: [capped-no-failure-bootstrap]
     reports: [fig5, table, runs]
-    labels: {capped-no-failure-bootstrap: "", exploration-led-capped: ""}
+    labels: {capped-no-failure-bootstrap: ""}
   paper-weights:
     description: "box pushing, every method at the paper's weights and the cpu profile's 600 updates (no ablation)"
     tasks: [box_push]
