@@ -263,6 +263,16 @@ def schedule(data: pd.DataFrame, subtitle: str):
 # ---------------------------------------------------------------------------------------------
 
 
+def bar_widths(x: np.ndarray, single: float) -> np.ndarray:
+    """Each bar 0.6 of the gap to its nearest neighbour: checkpoints a few updates apart (where a
+    run stopped and resumed) stay apart without thinning every other bar to their width."""
+    if len(x) < 2:
+        return np.full(len(x), 0.6 * single)
+    gaps = np.diff(x)
+    nearest = np.minimum(np.r_[gaps[0], gaps], np.r_[gaps, gaps[-1]])
+    return 0.6 * nearest.astype(float)
+
+
 @styled
 def course(data: pd.DataFrame, title: str, subtitle: str, window: tuple[int, int] | None, total_updates: int):
     """Four panels over the update axis, the schedule's window shaded on each: the evaluated
@@ -280,7 +290,7 @@ def course(data: pd.DataFrame, title: str, subtitle: str, window: tuple[int, int
         styles = outcome_styles(names)
         x = wide.index.to_numpy()
         bottom = np.zeros(len(x))
-        width = 0.6 * (float(np.min(np.diff(x))) if len(x) > 1 else max(total_updates, 1) / 15)
+        width = bar_widths(x, max(total_updates, 1) / 15)
         for o in names:
             v = wide[f"eval/{o}"].to_numpy()
             ax.bar(x, v, width, bottom=bottom, label=outcome_name(o), linewidth=0, **styles[o])
@@ -315,7 +325,10 @@ def course(data: pd.DataFrame, title: str, subtitle: str, window: tuple[int, int
         axes[3].plot(s["update"], s["value"], lw=0.8, ls="--", color=GROUP_COLOURS.get(name[8:], "#555555"))
     axes[3].set_ylim(-0.02, 1.0)
     axes[3].set_xlabel("update")
-    axes[3].set_xlim(0, max(total_updates, int(data["update"].max()) if len(data) else 1))
+    right = max(total_updates, int(data["update"].max()) if len(data) else 1)
+    if not ev.empty:  # the last checkpoint's bar whole, not cut at the axis
+        right = max(right, float(x[-1] + width[-1] / 2))
+    axes[3].set_xlim(0, right)
     for ax in axes:
         ax.grid(True, axis="both")
         if window is not None:

@@ -11,6 +11,7 @@ from typer.testing import CliRunner
 
 from cgx.cli import app
 from cgx.report.course import planned_weights
+from cgx.report.figures import bar_widths
 from report_synth import SCHEMA
 
 runner = CliRunner()
@@ -105,3 +106,9 @@ def test_planned_weights_without_schedules_is_empty():
     assert planned_weights({}, 100).empty
     knots = planned_weights({"train_cfg": {"algorithm": {"group_schedules": {"task": SCHEDULES["task"]}}}}, 100)
     assert knots["update"].tolist() == [0, 100] and knots["value"].tolist() == [0.75, 0.75]
+
+
+def test_bar_widths_follow_each_checkpoints_nearest_neighbour():
+    # 2049 is where a run stopped and resumed: its pair is thin, the bars at 1000 and 3000 are not
+    np.testing.assert_allclose(bar_widths(np.array([1000, 2000, 2049, 3000]), 100.0), [600.0, 29.4, 29.4, 570.6])
+    np.testing.assert_allclose(bar_widths(np.array([500]), 100.0), [60.0])
