@@ -153,21 +153,20 @@ paths:
 # label figures show after the method ("": the method alone, the setting named in the heading).
 selections:
   headline:
-    # One failure handling for every method (no head bootstrapped at failures, the paper's maths)
-    # and the paper's MC. A scalar critic has no head to bootstrap, so PPO and PPO+WS at
-    # exploration-led-capped are the runs they would train at capped-no-failure-bootstrap.
-    description: "box pushing: no failure bootstrap for any method, the paper's MC, exploration-led weights for the rest"
+    # One setting for every method but MC, with no head bootstrapped at failures (the paper's
+    # maths; a scalar critic has none), and the paper's MC at its fixed weights.
+    description: "box pushing: capped-no-failure-bootstrap for every method, the paper's MC (paper-mc-capped)"
     tasks: [box_push]
-    variants: [capped-no-failure-bootstrap, ppo=exploration-led-capped, ppo+ws=exploration-led-capped, mc=paper-mc-capped]
+    variants: [capped-no-failure-bootstrap, mc=paper-mc-capped]
     reports: [fig5, fig5-stacked, table, runs, stats, schedule, curves]
-    labels: {capped-no-failure-bootstrap: "", exploration-led-capped: "", paper-mc-capped: ""}
+    labels: {capped-no-failure-bootstrap: "", paper-mc-capped: ""}
   headline-sampled:
     description: "the headline's runs, evaluated with sampled actions"
     tasks: [box_push]
-    variants: [capped-no-failure-bootstrap, ppo=exploration-led-capped, ppo+ws=exploration-led-capped, mc=paper-mc-capped]
+    variants: [capped-no-failure-bootstrap, mc=paper-mc-capped]
     stochastic: true
     reports: [fig5, table]
-    labels: {capped-no-failure-bootstrap: "", exploration-led-capped: "", paper-mc-capped: ""}
+    labels: {capped-no-failure-bootstrap: "", paper-mc-capped: ""}
   capped:
     description: "box pushing at exploration-led-capped (the multi-critic methods bootstrap task and regularisation at failures)"
     tasks: [box_push]
@@ -201,16 +200,6 @@ selections:
     variants: [chair-sharp-no-failure-bootstrap-long]
     reports: [fig5, table, runs]
     labels: {chair-sharp-no-failure-bootstrap-long: ""}
-  capped-no-failure-bootstrap:
-    # This setting's own runs: the headline's MC+WS and MC+WS (no exp.) beside the PPO and PPO+WS
-    # retrained here (every seed with a sampled-action evaluation; the headline's PPO and PPO+WS at
-    # exploration-led-capped lost some checkpoints).
-    description: "box pushing at capped-no-failure-bootstrap alone: MC+WS, MC+WS (no exp.), and PPO and PPO+WS trained at it"
-    tasks: [box_push]
-    methods: [ppo, ppo+ws, mc+ws, mc+ws-noexp]
-    variants: [capped-no-failure-bootstrap]
-    reports: [fig5, table, runs]
-    labels: {capped-no-failure-bootstrap: ""}
   paper-weights:
     description: "box pushing, every method at the paper's weights and the cpu profile's 600 updates (no ablation)"
     tasks: [box_push]
