@@ -4,8 +4,12 @@ Why: the config hash says a stored run would train the same way, but only runnin
 shows that today's env, observations and evaluation still give the numbers in the store. Every
 checkpoint that ``reports/export`` carries and that the export holds a mean-action evaluation of is
 evaluated again, on the assets built afresh from the run's own generator config, and each episode's
-outcome, distance, tilt and displacement must equal the stored row. Slow (assets build and one
-evaluation per checkpoint, a few minutes): ``pytest -m slow``.
+outcome, distance, tilt and displacement must equal the stored row. Carried checkpoints come and go
+with the sweeps (a run that finishes takes its file out of the export), so ``reports/export/witness/
+<run id>/model_<updates>.pt`` keeps, on purpose, one evaluated checkpoint of finished runs: a box
+run of the headline and a dishwasher run (the articulated door). ``cgx db import`` does not read that
+folder. Slow (assets build and one evaluation per checkpoint, a few minutes): ``pytest -m slow``;
+that each witness belongs to its run and has its evaluation is checked in the default suite.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 EXPORT = ROOT / "reports" / "export"
+WITNESS = "witness"
 COLUMNS = ("episode", "outcome", "success", "final_distance", "max_tilt", "displacement")
 
 
@@ -42,6 +47,33 @@ def _carried_with_evaluations() -> list[tuple[int, int]]:
     return out
 
 
+def _witnesses() -> list[tuple[int, int]]:
+    """(run id, checkpoint) of every witness file."""
+    return sorted((int(f.parent.name), int(f.stem.split("_")[1])) for f in (EXPORT / WITNESS).glob("*/model_*.pt"))
+
+
+def _checkpoint_file(run_id: int, checkpoint: int) -> Path:
+    for folder in ("checkpoints", WITNESS):
+        f = EXPORT / folder / str(run_id) / f"model_{checkpoint}.pt"
+        if f.exists():
+            return f
+    raise FileNotFoundError(f"no checkpoint {checkpoint} of run {run_id} under {EXPORT}")
+
+
+def test_each_witness_is_an_evaluated_checkpoint_of_its_finished_run():
+    import torch
+
+    runs = {int(r["id"]): r for r in _read("runs")}
+    evaluated = {(int(r["run_id"]), int(r["checkpoint"])) for r in _read("episodes") if r["deterministic"] == "1"}
+    witnesses = _witnesses()
+    assert {task for task in (runs[i]["task"] for i, _ in witnesses if i in runs)} >= {"box_push", "dishwasher_open"}
+    for run_id, checkpoint in witnesses:
+        assert run_id in runs and runs[run_id]["status"] == "finished", run_id
+        assert (run_id, checkpoint) in evaluated, (run_id, checkpoint)
+        infos = torch.load(_checkpoint_file(run_id, checkpoint), weights_only=False, map_location="cpu")["infos"]
+        assert infos["config_hash"] == runs[run_id]["config_hash"], run_id
+
+
 def _same(a: str, b: str) -> bool:
     if a == b:
         return True
@@ -52,7 +84,7 @@ def _same(a: str, b: str) -> bool:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("run_id, checkpoint", _carried_with_evaluations() or [pytest.param(0, 0, marks=pytest.mark.skip(
+@pytest.mark.parametrize("run_id, checkpoint", sorted(set(_carried_with_evaluations() + _witnesses())) or [pytest.param(0, 0, marks=pytest.mark.skip(
     reason="reports/export carries no checkpoint with a stored evaluation"))])
 def test_a_carried_checkpoint_evaluates_to_its_stored_episodes(tmp_path, run_id, checkpoint):
     from cgx.assets.library import build_sets
@@ -71,7 +103,7 @@ def test_a_carried_checkpoint_evaluates_to_its_stored_episodes(tmp_path, run_id,
         build_sets(cfg.assets, Path(cfg.assets.out), only=sets, jobs=1, progress=False)
         run_dir = tmp_path / "run"
         (run_dir / "checkpoints").mkdir(parents=True)
-        src = EXPORT / "checkpoints" / str(run_id) / f"model_{checkpoint}.pt"
+        src = _checkpoint_file(run_id, checkpoint)
         (run_dir / "checkpoints" / src.name).write_bytes(src.read_bytes())
         run["run_dir"] = str(run_dir)
         want = [r for r in _read("episodes") if int(r["run_id"]) == run_id and int(r["checkpoint"]) == checkpoint
