@@ -375,10 +375,11 @@ def dishwasher(data: pd.DataFrame, subtitle: str):
                                                     data["method"], data["variant"])):
         if np.isfinite(rel) and meth != "ppo":
             last.text(xi, m + s + 0.02 * top, f"{rel:+.0%}", ha="center", va="bottom", fontsize=7)
-    axes[0].set_title("Dishwasher opening", loc="left", fontweight="bold", pad=10)
-    axes[0].text(0.0, 1.0, subtitle + " · right: change vs PPO", transform=axes[0].transAxes, fontsize=6,
-                 color="#555555", va="bottom")
-    fig.tight_layout()
+    # The heading belongs to the figure, not to the first panel: tight_layout makes room for a
+    # panel's texts inside that panel's column, and the subtitle's width squeezed all three.
+    fig.suptitle("Dishwasher opening", x=0.01, y=0.995, ha="left", va="top", fontweight="bold")
+    fig.text(0.01, 0.905, subtitle + " · right: change vs PPO", fontsize=6, color="#555555", ha="left", va="top")
+    fig.tight_layout(rect=(0, 0, 1, 0.86))
     return fig
 
 

@@ -493,3 +493,19 @@ def test_a_thin_export_imports_to_the_same_curves_and_schedule(tmp_path):
         assert res.exit_code == 0, res.output
     a, b = (pd.read_csv(tmp_path / f"{db}-course" / "course.csv") for db in ("full", "thin"))
     assert (a["series"] == "ee_target_distance").sum() == 5 and a.equals(b)
+
+
+def test_dishwasher_panels_share_the_figure_width():
+    """The heading is the figure's: drawn inside the first panel it widened that panel's column in
+    tight_layout and squeezed the three panels to a fraction of the figure."""
+    from cgx.report import figures
+
+    data = pd.DataFrame({"method": ["ppo", "mc+ws"], "variant": ["d", "d"], "label": ["PPO", "MC+WS"],
+                         "success_mean": [0.95, 0.99], "success_std": [0.02, 0.01],
+                         "door_angle_mean": [88.0, 88.5], "door_angle_std": [1.0, 0.5],
+                         "mean": [0.86, 0.09], "std": [0.05, 0.02], "rel_change_vs_ppo": [0.0, -0.9],
+                         "limit_metric": ["steps_near_limit"] * 2})
+    fig = figures.dishwasher(data, "profile cpu · 3 seeds · 200 episodes/seed · mean action")
+    fig.canvas.draw()
+    widths = [ax.get_position().width for ax in fig.axes]
+    assert len(widths) == 3 and min(widths) > 0.2, widths
