@@ -218,3 +218,21 @@ def test_diagnostics_seed_from(run_script, seed_source, tmp_path):
     assert (run_dir / "SEEDED_FROM.txt").read_text().startswith(f"Updates 1..2 of this run are run {src}'s")
     with pytest.raises(AssertionError, match="target already in the store"):
         run_script("reports/diagnostics/seed_from.py", *args)
+
+
+JOINT_ROW = re.compile(r"^(\w+ \w+) +range \[([-+][\d.]+), ([-+][\d.]+)\] rad \| near lower +([\d.]+)% \| "
+                       r"near upper +([\d.]+)% \| median ([-+][\d.]+) rad$")
+
+
+def test_diagnostics_joints(run_script, smoke_run):
+    code, out = run_script("reports/diagnostics/joints.py", smoke_run.run_id, RUN_CHECKPOINT, smoke_run.db, 8)
+    head, *lines = out.splitlines()
+    m = re.match(rf"checkpoint {RUN_CHECKPOINT}: (\d+) steps of 8 episodes; any joint near a limit in ([\d.]+)% of them$", head)
+    assert code == 0 and m, head
+    assert 8 <= int(m.group(1)) <= 8 * STEPS  # each env's first episode, while it lasts
+    rows = [JOINT_ROW.match(line) for line in lines]
+    assert len(rows) == 6 and all(rows), lines
+    for r in rows:
+        lo, hi, median = float(r.group(2)), float(r.group(3)), float(r.group(6))
+        assert lo < median < hi
+        assert float(r.group(4)) + float(r.group(5)) <= float(m.group(2)) + 0.1  # any joint covers each one
