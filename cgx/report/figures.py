@@ -344,29 +344,35 @@ def course(data: pd.DataFrame, title: str, subtitle: str, window: tuple[int, int
 
 @styled
 def dishwasher(data: pd.DataFrame, subtitle: str):
-    """Three panels of bars per method, ± seed std: success, the door angle reached (the episode's
-    largest, deg) and the fraction of steps with an arm joint within 10 % of its limit, annotated
-    with its change against PPO."""
+    """Three panels of bars per method, ± seed std, each seed a dot: success, the door angle reached
+    (the episode's largest, deg) and the fraction of steps with an arm joint within 10 % of its
+    limit, annotated with its change against PPO."""
     n = len(data)
     fig = new_figure(max(6.6, 3 * (0.45 * n + 0.9)), 2.5)
     axes = fig.subplots(1, 3)
     x = np.arange(n)
     colours = [method_colour(m, v, k) for k, (m, v) in enumerate(zip(data["method"], data["variant"]))]
     joints = (data["limit_metric"] == "joint_limit_fraction").any()
-    panels = [("success_mean", "success_std", "success", True),
-              ("door_angle_mean", "door_angle_std", "door angle reached (deg)", False),
-              ("mean", "std", "joints near a limit\n(of 6, a step)" if joints else "steps with a joint\nwithin 10 % of its limit", True)]
-    for ax, (col, err, ylabel, pct) in zip(axes, panels):
+    panels = [("success_mean", "success_std", "success_seeds", "success", True),
+              ("door_angle_mean", "door_angle_std", "door_angle_seeds", "door angle reached (deg)", False),
+              ("mean", "std", "seed_values",
+               "joints near a limit\n(of 6, a step)" if joints else "steps with a joint\nwithin 10 % of its limit", True)]
+    for ax, (col, err, seeds_col, ylabel, pct) in zip(axes, panels):
         vals = data[col].to_numpy(dtype=float)
         ax.bar(x, np.nan_to_num(vals), 0.65, color=colours, yerr=[_std(s) for s in data[err]],
                error_kw={"elinewidth": 0.7, "capsize": 2, "ecolor": "#333333"})
+        for xi, text in zip(x, data[seeds_col] if seeds_col in data else []):
+            seed_vals = np.array([float(v) for v in str(text).split()], dtype=float)
+            if len(seed_vals) > 1:  # one seed is the bar itself
+                offsets = np.linspace(-0.15, 0.15, len(seed_vals))
+                ax.plot(xi + offsets, seed_vals, "o", ms=3, mfc="white", mec="#222222", mew=0.7, zorder=3)
         top = float(np.nanmax(vals + data[err].fillna(0).to_numpy())) if np.isfinite(vals).any() else 1.0
         ax.set_xticks(x, data["label"], rotation=25 if n > 3 else 0, ha="right" if n > 3 else "center")
         if pct:
             ax.set_ylim(0, min(1.0, top * 1.2) if top > 0 else 1)
             _percent_axis(ax)
         else:
-            ax.set_ylim(0, 90)
+            ax.set_ylim(0, 95)  # room above the door's 90 deg stop for a seed's dot
             ax.axhline(90, color="#999999", lw=0.6, ls=":")
         ax.set_ylabel(ylabel)
     last = axes[2]

@@ -435,9 +435,15 @@ def build_dishwasher(store: Store, sel: Selection) -> Report:
     data["rel_change_vs_ppo"] = rel
     data["limit_metric"] = metric
     data["profile"] = ep["profile"].iloc[0]
+    # Each seed's value beside the mean, for the figure's dots: with three seeds a mean ± std hides a
+    # method whose seeds split (one seed off the limit, two on it).
+    by_group = {key: g.sort_values("seed") for key, g in per_seed.dropna(subset=["jl"]).groupby(GROUP)}
+    for col, src in (("seeds", "seed"), ("success_seeds", "succ"), ("door_angle_seeds", "door"), ("seed_values", "jl")):
+        data[col] = [" ".join(f"{v:.6g}" for v in by_group[tuple(r[k] for k in GROUP)][src])
+                     for _, r in data.iterrows()]
     data = data[["task", "method", "variant", "label", "success_mean", "success_std", "door_angle_mean",
                  "door_angle_std", "mean", "std", "rel_change_vs_ppo", "limit_metric", "n_seeds",
-                 "episodes_per_seed", "profile"]]
+                 "episodes_per_seed", "profile", "seeds", "success_seeds", "door_angle_seeds", "seed_values"]]
     if data["task"].nunique() > 1:
         raise CgxError("the dishwasher report shows one task; pick it with --task")
     fig = figures.dishwasher(data, describe(ep, sel.deterministic))

@@ -209,6 +209,9 @@ def test_dishwasher_relative_change(synth_db, tmp_path):
     assert df.loc["ppo", "std"] == pytest.approx(np.std(DISHWASHER_JL["ppo"], ddof=1))
     assert df.loc["mc+ws", "rel_change_vs_ppo"] == pytest.approx(0.10 / 0.25 - 1)  # -60 %
     assert df.loc["ppo", "rel_change_vs_ppo"] == pytest.approx(0.0)
+    for method, fracs in DISHWASHER_JL.items():  # each seed's value, in seed order, for the figure's dots
+        assert df.loc[method, "seeds"] == " ".join(str(s) for s in range(len(fracs)))
+        assert [float(v) for v in df.loc[method, "seed_values"].split()] == pytest.approx(fracs)
     assert (df["success_mean"] == 1.0).all() and (df["limit_metric"] == "joint_limit_fraction").all()
     assert df["door_angle_mean"].isna().all()  # episodes recorded before the door angle was
 
