@@ -236,3 +236,40 @@ def test_diagnostics_joints(run_script, smoke_run):
         lo, hi, median = float(r.group(2)), float(r.group(3)), float(r.group(6))
         assert lo < median < hi
         assert float(r.group(4)) + float(r.group(5)) <= float(m.group(2)) + 0.1  # any joint covers each one
+
+
+@pytest.fixture
+def speed_store(tmp_path):
+    """Two seeds of one variant whose training success rises at different rates over 240 updates
+    (more than a curve shows, so the curve's decimation applies), and a run that never succeeds."""
+    from cgx.store import Store
+
+    db = tmp_path / "results.sqlite"
+    with Store(db) as store:
+        ids = []
+        for method, variant, seed, slope in (("mc+ws", "v", 0, 1 / 240), ("mc+ws", "v", 1, 1 / 480),
+                                             ("ppo", "", 0, 0.0)):
+            rid, _ = store.register_run(task="chair_transport", method=method, variant=variant, seed=seed,
+                                        profile="smoke", config={}, config_hash=f"{method}{variant}{seed}",
+                                        total_updates=240, run_dir=str(tmp_path / f"{method}{seed}"))
+            for u in range(1, 241):
+                store.record_update(rid, u, {"success_rate": slope * u}, samples=128 * u, samples_per_s=None,
+                                    train_seconds=1.0)
+            ids.append(rid)
+    return db, ids
+
+
+def test_diagnostics_learning_speed(run_script, speed_store):
+    db, ids = speed_store
+    code, out = run_script("reports/diagnostics/learning_speed.py", *ids, "--db", db)
+    lines = out.strip().splitlines()
+    assert code == 0 and len(lines) == 6, out
+    # a curve keeps every 2nd of 240 updates: seed 0's first window (updates 2..60) averages 31/240,
+    # seed 1's reaches 10 % in its second (62..120: 91/480), and the last (182..240) averages 211/240
+    assert lines[0] == f"run {ids[0]}: chair_transport mc+ws v seed 0: 10 % by update 60; last 60 updates 87.9 %"
+    assert lines[1].endswith("seed 1: 10 % by update 120; last 60 updates 44.0 %")
+    assert lines[2].endswith("seed 0: 10 % never in 240 updates; last 60 updates 0.0 %")
+    assert lines[4] == "chair_transport mc+ws v (2 seeds): 10 % at update 90 ± 42; last window 65.9 %"
+    assert lines[5] == "chair_transport ppo - (1 seed): 10 % never; last window 0.0 %"
+    code, _ = run_script("reports/diagnostics/learning_speed.py", 999, "--db", db)
+    assert "no training success rate logged for run(s) 999" in str(code)
