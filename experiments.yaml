@@ -233,14 +233,14 @@ selections:
     variants: [chair-sharp-no-failure-bootstrap, chair-contacts-5, chair-contacts-100, chair-candidates-uniform]
     methods: [mc+ws]
     reports: [fig5, table, runs, curves]
-    labels: {chair-sharp-no-failure-bootstrap: "25", chair-contacts-5: "5", chair-contacts-100: "100", chair-candidates-uniform: "25 uniform"}
+    labels: {chair-contacts-5: "5", chair-sharp-no-failure-bootstrap: "25", chair-contacts-100: "100", chair-candidates-uniform: "25 uniform"}
   box-window:
     description: "box pushing, MC+WS at capped-no-failure-bootstrap with the handover at updates 150..450 (the base), 60..240, 300..600, or at once at 300"
     tasks: [box_push]
     variants: [capped-no-failure-bootstrap, box-window-early, box-window-late, box-window-step]
     methods: [mc+ws]
     reports: [fig5, table, runs, curves, schedule]
-    labels: {capped-no-failure-bootstrap: "150-450", box-window-early: "60-240", box-window-late: "300-600", box-window-step: "step 300"}
+    labels: {box-window-early: "60-240", capped-no-failure-bootstrap: "150-450", box-window-late: "300-600", box-window-step: "step 300"}
 
 ablations:
   # The paper's own questions, each a variant of a method (a run's identity includes its variant:

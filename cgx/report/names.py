@@ -110,6 +110,14 @@ def short_labels(labels: Mapping[str, str]) -> Iterator[None]:
         _SHORT.update(saved)
 
 
+def label_rank(variant: str) -> int:
+    """Where the variant's short label stands among the selection's non-empty labels (their order
+    in ``labels``: a sweep's rows read 5, 25, 100, not by name); -1 for every other variant, which
+    keeps the method order."""
+    shown = [v for v, s in _SHORT.items() if s]
+    return shown.index(variant) if variant in shown else -1
+
+
 def label(method: str, variant: str = "") -> str:
     """The label of a (method, ablation variant) group: ``MC+WS`` or ``MC+WS [rawmix]``."""
     base = method_name(method)

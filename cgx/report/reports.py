@@ -19,7 +19,7 @@ from cgx.contracts import GROUP_NAMES as WEIGHT_GROUPS
 from cgx.contracts import OUTCOMES, schedules
 from cgx.errors import CgxError
 from cgx.report import figures, stats, tables
-from cgx.report.names import PROPOSED, label, outcome_name, task_name
+from cgx.report.names import PROPOSED, label, label_rank, outcome_name, task_name
 from cgx.store import Selection, Store
 from cgx.store.reader import GROUP, describe, extras_column, group_key, groups_in_order, task_key, tasks_in_order
 from cgx.store.thin import EPISODE_GROUP, curve_metric_names, on_curve
@@ -73,10 +73,11 @@ def _missing_tasks(sel: Selection, present: list[str]) -> list[str]:
 
 
 def _ordered(df: pd.DataFrame) -> pd.DataFrame:
-    """Rows sorted by task, then the reports' method order; adds the ``label`` column."""
+    """Rows sorted by task, then a selection's labelled variants in its order, then the reports'
+    method order; adds the ``label`` column."""
     df = df.copy()
     df["label"] = [label(m, v) for m, v in zip(df["method"], df["variant"])]
-    key = [(task_key(t), group_key(m, v)) for t, m, v in zip(df["task"], df["method"], df["variant"])]
+    key = [(task_key(t), label_rank(v), group_key(m, v)) for t, m, v in zip(df["task"], df["method"], df["variant"])]
     df["_k"] = key
     return df.sort_values("_k", kind="stable").drop(columns="_k").reset_index(drop=True)
 

@@ -83,3 +83,17 @@ def test_report_all_selection_errors_are_one_line_exit_2(tmp_path):
     cfg.write_text(yaml.safe_dump(raw, sort_keys=False))
     r = _all(cfg, db, tmp_path / "o")
     assert r.exit_code == 2 and "selections.raw.reports[1]" in r.stderr and "fig6" in r.stderr
+
+
+def test_a_selection_orders_its_labelled_variants_as_it_lists_them():
+    """A sweep reads 5, 25, 100 as its labels list them, not by variant name; variants without a
+    short label (a comparison's methods) keep the method order, ahead of the labelled ones."""
+    from cgx.report.names import short_labels
+    from cgx.report.reports import _ordered
+
+    rows = pd.DataFrame({"task": "chair_transport",
+                         "method": ["mc+ws", "mc+ws", "mc+ws", "ppo", "mc"],
+                         "variant": ["contacts-100", "contacts-5", "base", "plain", "plain"]})
+    with short_labels({"contacts-5": "5", "base": "25", "contacts-100": "100", "plain": ""}):
+        assert list(_ordered(rows)["label"]) == ["PPO", "MC", "MC+WS [5]", "MC+WS [25]", "MC+WS [100]"]
+    assert list(_ordered(rows)["variant"]) == ["base", "contacts-100", "contacts-5", "plain", "plain"]  # by name
