@@ -178,12 +178,14 @@ def curves(data: pd.DataFrame, metrics: Sequence[str], x_label: str, subtitles: 
     axes = fig.subplots(len(tasks), len(metrics), squeeze=False)
     labels = list(dict.fromkeys(data["label"]))
     # colour: the method (one colour per method whatever the variant); line style: the variant, so
-    # an ablation over several methods reads as one dash pattern in the methods' colours
+    # an ablation over several methods reads as one dash pattern in the methods' colours. One
+    # method's variants alone (a sweep: 5, 25, 100 candidates) would be one colour: a colour each.
     colours, styles = {}, {}
     groups = list(dict.fromkeys(zip(data["label"], data["method"], data["variant"])))
     variants = list(dict.fromkeys(v for _, _, v in groups if v))
+    sweep = len(groups) > 1 and len({m for _, m, _ in groups}) == 1  # one method's variants: a colour each
     for k, (lab, m, v) in enumerate(groups):
-        colours[lab] = method_colour(m, "", k)
+        colours[lab] = method_colour("", "", k) if sweep else method_colour(m, "", k)
         styles[lab] = "-" if not v else VARIANT_STYLES[variants.index(v) % len(VARIANT_STYLES)]
     for r, task in enumerate(tasks):
         for c, metric in enumerate(metrics):

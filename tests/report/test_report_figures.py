@@ -50,3 +50,18 @@ def test_method_colours_are_one_per_method_and_never_an_outcome_colour():
     for m in METHOD_COLOURS:  # a variant keeps its method's colour
         assert method_colour(m, "", 0) == method_colour(m, "some-ablation", 3) == METHOD_COLOURS[m]
     assert method_colour("my-method", "", 0) != method_colour("my-method", "", 1)
+
+
+def _curve_rows(groups):
+    return pd.DataFrame([{"task": "chair_transport", "label": lab, "method": m, "variant": v, "metric": "success_rate",
+                          "x": float(x), "mean": 0.1 * x, "std": 0.01} for lab, m, v in groups for x in range(3)])
+
+
+def test_curves_give_one_methods_variants_a_colour_each_and_methods_their_own():
+    sweep = figures.curves(_curve_rows([("MC+WS [5]", "mc+ws", "c5"), ("MC+WS [25]", "mc+ws", "c25")]),
+                           ["success_rate"], "update", {})
+    colours = [line.get_color() for line in sweep.axes[0].get_lines()]
+    assert len(colours) == 2 and colours[0] != colours[1]
+    both = figures.curves(_curve_rows([("PPO", "ppo", ""), ("MC+WS", "mc+ws", "")]), ["success_rate"], "update", {})
+    assert [line.get_color() for line in both.axes[0].get_lines()] == [figures.method_colour("ppo"),
+                                                                       figures.method_colour("mc+ws")]
