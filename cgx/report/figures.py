@@ -183,7 +183,7 @@ def curves(data: pd.DataFrame, metrics: Sequence[str], x_label: str, subtitles: 
     colours, styles = {}, {}
     groups = list(dict.fromkeys(zip(data["label"], data["method"], data["variant"])))
     variants = list(dict.fromkeys(v for _, _, v in groups if v))
-    sweep = len(groups) > 1 and len({m for _, m, _ in groups}) == 1  # one method's variants: a colour each
+    sweep = len(groups) > 1 and len({m for _, m, _ in groups}) == 1
     for k, (lab, m, v) in enumerate(groups):
         colours[lab] = method_colour("", "", k) if sweep else method_colour(m, "", k)
         styles[lab] = "-" if not v else VARIANT_STYLES[variants.index(v) % len(VARIANT_STYLES)]

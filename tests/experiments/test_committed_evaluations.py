@@ -9,7 +9,8 @@ with the sweeps (a run that finishes takes its file out of the export), so ``rep
 <run id>/model_<updates>.pt`` keeps, on purpose, one evaluated checkpoint of finished runs: a box
 run of the headline and a dishwasher run (the articulated door). A witness holds what evaluation
 loads (the actor, the critic, the multi-critic heads, ``infos``), not the optimiser and env state a
-resume needs: 0.45 MB, not 2.2. ``cgx db import`` does not read that folder. Slow (assets build and one evaluation per checkpoint, a few minutes): ``pytest -m slow``;
+resume needs: 0.45 MB, not 2.2. ``cgx db import`` does not read that folder. Slow (assets build and
+one evaluation per checkpoint, a few minutes): ``pytest -m slow``;
 that each witness belongs to its run and has its evaluation is checked in the default suite.
 """
 
