@@ -273,3 +273,39 @@ def test_diagnostics_learning_speed(run_script, speed_store):
     assert lines[5] == "chair_transport ppo - (1 seed): 10 % never; last window 0.0 %"
     code, _ = run_script("reports/diagnostics/learning_speed.py", 999, "--db", db)
     assert "no training success rate logged for run(s) 999" in str(code)
+
+
+@pytest.fixture
+def candidate_root(tmp_path):
+    """An asset root with one set of two objects whose candidates are placed by hand: a chair (seat
+    at 0.45 m) with one point on a leg, one on the seat top and two on the backrest, and a side table
+    (no seat height) with two points on its top."""
+    import json
+
+    import numpy as np
+
+    from cgx.assets.library import write_manifest
+
+    side, up = [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]
+    objects = {"chair": ({"seat_height": 0.45}, [[0.2, 0.0, 0.1], [0.0, 0.0, 0.45], [0.0, -0.2, 0.6], [0.0, -0.2, 0.8]],
+                         [side, up, side, side]),
+               "table": ({}, [[0.3, 0.0, 0.5], [0.0, 0.4, 0.5]], [up, up])}
+    set_dir = tmp_path / "furniture"
+    for name, (params, pts, nrm) in objects.items():
+        (set_dir / name).mkdir(parents=True)
+        (set_dir / name / "meta.json").write_text(json.dumps({"set": "furniture", "name": name, "params": params}))
+        np.savez(set_dir / name / "contacts.npz", points=np.array(pts), normals=np.array(nrm),
+                 bodies=np.array(["object"] * len(pts)))
+    write_manifest(set_dir, "furniture", [{"name": n, "path": n} for n in objects], None)
+    return tmp_path
+
+
+def test_diagnostics_candidate_places(run_script, candidate_root):
+    code, out = run_script("reports/diagnostics/candidate_places.py", candidate_root, "--sets", "furniture")
+    header, row = out.strip().splitlines()
+    assert code == 0 and header.split()[:4] == ["root", "set", "objects", "points"], out
+    # 1 of the chair's 4 points is under its seat (the table has no seat); 3 of all 6 face up;
+    # mean height 2.95 / 6; mean distance out (0.2 + 0 + 0.2 + 0.2 + 0.3 + 0.4) / 6
+    assert row.split()[1:] == ["furniture", "2", "6", "1", "25", "%", "50", "%", "0.49", "0.22"], row
+    code, _ = run_script("reports/diagnostics/candidate_places.py", candidate_root, "--sets", "chairs")
+    assert "no asset set 'chairs' (built here: furniture)" in str(code)
