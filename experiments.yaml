@@ -198,7 +198,7 @@ selections:
     description: "chair transport at chair-sharp-no-failure-bootstrap-long (2400 updates)"
     tasks: [chair_transport]
     variants: [chair-sharp-no-failure-bootstrap-long]
-    reports: [fig5, table, runs]
+    reports: [fig5, table, runs, stats]
     labels: {chair-sharp-no-failure-bootstrap-long: ""}
   paper-weights:
     description: "box pushing, every method at the paper's weights and the cpu profile's 600 updates (no ablation)"
